@@ -1,0 +1,57 @@
+# AirExo: the two commands a new user needs are `make demo` and `make test`.
+# Everything they need is installed by the targets below (a local .venv, Debian packages).
+SHELL := /bin/bash
+PY_BOOT ?= $(shell pyenv which python3.12 2>/dev/null || command -v python3.12 || command -v python3)
+VENV := .venv
+PY := $(VENV)/bin/python
+BUILD := build
+APT_PKGS := gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm cmake ninja-build clang
+
+.PHONY: demo test setup deps native sim test-c test-py lint bench clean
+
+demo: setup native
+	$(VENV)/bin/airexo-host stream --seconds 5
+
+test: setup native
+	cd $(BUILD) && ctest --output-on-failure
+	$(PY) -m ruff check host tests bench
+	$(PY) -m pytest; rc=$$?; if [ $$rc -eq 5 ]; then echo "pytest: no tests collected"; exit 1; fi; exit $$rc
+
+# Debian packages (cross compiler, emulator, build tools); skipped when already present.
+deps:
+	@missing=""; for p in $(APT_PKGS); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	if [ -n "$$missing" ]; then \
+	  echo "installing Debian packages:$$missing"; \
+	  SUDO=$$( [ "$$(id -u)" -eq 0 ] || echo sudo ); \
+	  $$SUDO apt-get update -qq && $$SUDO apt-get install -y -qq $$missing; \
+	fi
+
+$(VENV)/.installed: host/pyproject.toml
+	@test -n "$(PY_BOOT)" || { echo "error: Python 3.11+ not found; install python3.12" >&2; exit 1; }
+	$(PY_BOOT) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e 'host[dev]'
+	touch $@
+
+setup: deps $(VENV)/.installed
+
+native: deps
+	cmake -S . -B $(BUILD) -G Ninja >/dev/null
+	cmake --build $(BUILD)
+
+sim: native
+
+test-c: native
+	cd $(BUILD) && ctest --output-on-failure
+
+test-py: setup native
+	$(PY) -m pytest
+
+lint: setup
+	$(PY) -m ruff check host tests bench
+
+bench: setup native
+	$(PY) bench/run.py
+
+clean:
+	rm -rf $(BUILD)

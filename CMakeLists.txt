@@ -15,3 +15,4 @@ enable_testing()
 add_subdirectory(firmware)   # target airexo_core (static library of firmware/src)
 add_subdirectory(hil_sim)    # airexo-sim (virtual time + real time on a pty)
 add_subdirectory(tests/c)    # ctest unit tests of the core
+add_subdirectory(tests/sim)  # ctest tests of the simulator against the core

@@ -6,13 +6,17 @@ VENV := .venv
 PY := $(VENV)/bin/python
 BUILD := build
 APT_PKGS := gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm cmake ninja-build clang
+# Each area adds its own targets in mk/<area>.mk and may append to these:
+TEST_PREREQS :=   # built before the tests run (e.g. the ARM image)
 
 .PHONY: demo test setup deps native sim test-c test-py lint bench clean
+
+-include mk/*.mk
 
 demo: setup native
 	$(VENV)/bin/airexo-host stream --seconds 5
 
-test: setup native
+test: setup native $(TEST_PREREQS)
 	cd $(BUILD) && ctest --output-on-failure
 	$(PY) -m ruff check host tests bench
 	$(PY) -m pytest; rc=$$?; if [ $$rc -eq 5 ]; then echo "pytest: no tests collected"; exit 1; fi; exit $$rc

@@ -7,8 +7,9 @@ PY := $(VENV)/bin/python
 BUILD := build
 APT_PKGS := gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm cmake ninja-build clang
 # Each area adds its own targets in mk/<area>.mk and may append to these:
-TEST_PREREQS :=   # built before the tests run (e.g. the ARM image)
+TEST_PREREQS :=# built before the tests run (e.g. the ARM image)
 
+.DEFAULT_GOAL := demo
 .PHONY: demo test setup deps native sim test-c test-py lint bench clean
 
 -include mk/*.mk
@@ -18,7 +19,7 @@ demo: setup native
 
 test: setup native $(TEST_PREREQS)
 	cd $(BUILD) && ctest --output-on-failure
-	$(PY) -m ruff check host tests bench
+	$(PY) -m ruff check host tests bench cad
 	$(PY) -m pytest; rc=$$?; if [ $$rc -eq 5 ]; then echo "pytest: no tests collected"; exit 1; fi; exit $$rc
 
 # Debian packages (cross compiler, emulator, build tools); skipped when already present.
@@ -52,7 +53,7 @@ test-py: setup native
 	$(PY) -m pytest
 
 lint: setup
-	$(PY) -m ruff check host tests bench
+	$(PY) -m ruff check host tests bench cad
 
 bench: setup native
 	$(PY) bench/run.py

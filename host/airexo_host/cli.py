@@ -14,6 +14,7 @@ import sys
 # name -> (module, one-line help). Add a line here for a new command.
 COMMANDS: dict[str, tuple[str, str]] = {
     "stream": ("airexo_host.stream_cmd", "stream encoder samples from the exoskeleton (default: the sim)"),
+    "robot": ("airexo_host.robot_cmd", "robot models: joint limits, flange poses, collision checks"),
 }
 
 

@@ -10,6 +10,7 @@
 #include <stdint.h>
 
 #include "airexo_proto.h"
+#include "ax_config.h"
 
 /* Reset to the default configuration, send AX_MSG_DEVICE_INFO, start streaming
  * (the device streams from power-up; AX_CMD_STOP / AX_CMD_START switch it). */
@@ -19,6 +20,10 @@ void device_init(void);
  * Returns how many microseconds may pass before the core needs to run again if no byte
  * arrives (a hint a port may use to sleep; the virtual-time sim uses it to skip ahead). */
 uint32_t device_poll(void);
+
+/* The configuration in force (defaults after device_init, then the last accepted
+ * AX_CMD_SET_CONFIG / AX_CMD_SET_RATE). A port or the simulator builds its buses from it. */
+const struct ax_config *device_config(void);
 
 /* Default configuration: 2 buses (one per arm) at 115200 baud, AirExo profile, ids 1..8
  * (joints 1..7, gripper 8) on each, one sample per sweep, silence 1750 us (Modbus RTU

@@ -1,0 +1,539 @@
+/*
+ * Application core: owns the configuration, runs the buses, assembles samples, talks the
+ * host-link protocol and sends CAN. All state is static (no allocation); device_poll does
+ * bounded work per call and never waits.
+ */
+#include "device.h"
+
+#include <string.h>
+
+#include "board.h"
+#include "encoder_bus.h"
+#include "modbus.h"
+#include "protocol.h"
+
+#define CTRL_QUEUE_LEN 4u                         /* replies waiting for room on the host link */
+#define CTRL_PAYLOAD_MAX (AX_MAX_BODY - AX_HEADER_LEN - AX_CRC_LEN)
+#define RX_CHUNK 64u                              /* host bytes taken per poll */
+#define HEALTH_PERIOD_US 1000000u
+#define IDLE_SAMPLE_US 100000u   /* sample pace when no slot can be read (nothing to sweep) */
+#define RETRY_US 100u            /* retry hint while the host link or CAN is full */
+#define MAX_HINT_US 1000000u
+
+struct ctrl_msg {
+    uint8_t type;
+    uint8_t len;
+    uint8_t payload[CTRL_PAYLOAD_MAX];
+};
+
+/* Output schedule for rate_hz > 0: next sample time with an exact fractional step. */
+struct ticker {
+    uint32_t next_us;
+    uint32_t rem;
+    uint32_t rate;
+};
+
+static struct {
+    struct ax_config cfg;
+    struct ax_buses buses;
+    bool streaming;
+    bool cfg_error;   /* a configured bus could not be opened */
+    bool fault_seen;  /* the latest sample had a failed read */
+    int led;
+    uint32_t seq;
+    struct ticker tick;
+    uint32_t t_health;
+    /* cumulative counters (the bus counters restart on each configuration) */
+    uint32_t samples_sent, samples_dropped, host_rx_bad, can_dropped, ctrl_dropped;
+    uint32_t sweeps_base;
+    uint32_t by_status_base[AX_ST_COUNT];
+    uint32_t faults_base[AX_NUM_ENCODERS];
+    /* host link input: staged chunk + the frame being collected */
+    uint8_t stage[RX_CHUNK];
+    uint8_t stage_len, stage_pos;
+    uint32_t t_stage; /* when the staged chunk was read */
+    uint8_t rx[AX_MAX_WIRE];
+    size_t rx_len;
+    bool rx_overflow;
+    /* host link output */
+    struct ctrl_msg q[CTRL_QUEUE_LEN];
+    uint8_t q_head, q_count;
+    /* CAN output: frames of one sample, sent in order over several polls */
+    struct ax_can_frame can[AX_CAN_FRAMES_PER_SAMPLE];
+    uint8_t can_next; /* == AX_CAN_FRAMES_PER_SAMPLE when nothing is pending */
+} dev;
+
+static void default_config(struct ax_config *c)
+{
+    memset(c, 0, sizeof *c);
+    c->n_buses = 2;
+    c->n_encoders = AX_NUM_ENCODERS;
+    for (uint8_t b = 0; b < 2; b++) {
+        c->bus[b].baud = DEVICE_DEFAULT_BAUD;
+        c->bus[b].silence_us = DEVICE_DEFAULT_SILENCE_US;
+        c->bus[b].timeout_us = DEVICE_DEFAULT_TIMEOUT_US;
+    }
+    for (uint8_t s = 0; s < AX_NUM_ENCODERS; s++) {
+        c->enc[s].bus = (uint8_t)(s / AX_ENCODERS_PER_ARM);
+        c->enc[s].id = (uint8_t)(s % AX_ENCODERS_PER_ARM + 1u);
+        c->enc[s].profile = AX_PROFILE_AIREXO;
+    }
+}
+
+const struct ax_config *device_config(void)
+{
+    return &dev.cfg;
+}
+
+/* ---- host link output ---- */
+
+/* Wire length of a frame: a body of at most 254 bytes gains exactly one COBS byte, plus the delimiter. */
+static size_t wire_len(size_t payload_len)
+{
+    return AX_HEADER_LEN + payload_len + AX_CRC_LEN + 2u;
+}
+
+static void queue_msg(uint8_t type, const uint8_t *payload, size_t len)
+{
+    if (dev.q_count >= CTRL_QUEUE_LEN || len > CTRL_PAYLOAD_MAX) {
+        dev.ctrl_dropped++;
+        return;
+    }
+    struct ctrl_msg *m = &dev.q[(dev.q_head + dev.q_count) % CTRL_QUEUE_LEN];
+    m->type = type;
+    m->len = (uint8_t)len;
+    if (len) {
+        memcpy(m->payload, payload, len);
+    }
+    dev.q_count++;
+}
+
+static void queue_error(uint8_t code, uint8_t detail, uint16_t arg, const char *text)
+{
+    struct ax_error e = {.code = code, .detail = detail, .arg = arg};
+    size_t n = strlen(text);
+    e.text_len = (uint8_t)(n > AX_ERROR_TEXT_MAX ? AX_ERROR_TEXT_MAX : n);
+    memcpy(e.text, text, e.text_len);
+    uint8_t p[AX_ERROR_FIXED_LEN + AX_ERROR_TEXT_MAX];
+    queue_msg(AX_MSG_ERROR, p, ax_error_encode(&e, p));
+}
+
+static void fill_health(struct ax_health *h, uint32_t now)
+{
+    memset(h, 0, sizeof *h);
+    h->t_us = now;
+    h->sweeps = dev.sweeps_base + dev.buses.sweeps;
+    h->samples_sent = dev.samples_sent;
+    h->samples_dropped = dev.samples_dropped;
+    h->host_rx_bad = dev.host_rx_bad;
+    h->can_dropped = dev.can_dropped;
+    for (unsigned i = 0; i < AX_ST_COUNT; i++) {
+        h->by_status[i] = dev.by_status_base[i] + dev.buses.by_status[i];
+    }
+    for (unsigned i = 0; i < AX_NUM_ENCODERS; i++) {
+        h->faults[i] = dev.faults_base[i] + dev.buses.faults[i];
+    }
+}
+
+static void queue_health(uint32_t now)
+{
+    struct ax_health h;
+    uint8_t p[AX_HEALTH_LEN];
+    fill_health(&h, now);
+    ax_health_encode(&h, p);
+    /* reserved area: replies lost because the host link stayed full (additive, see docs) */
+    ax_put_u32(&p[124], dev.ctrl_dropped);
+    queue_msg(AX_MSG_HEALTH, p, AX_HEALTH_LEN);
+}
+
+static void queue_info(void)
+{
+    struct ax_device_info d;
+    memset(&d, 0, sizeof d);
+    d.fw_major = DEVICE_FW_MAJOR;
+    d.fw_minor = DEVICE_FW_MINOR;
+    d.fw_patch = DEVICE_FW_PATCH;
+    d.proto_version = AX_PROTO_VERSION;
+    strncpy(d.build_id, DEVICE_BUILD_ID, sizeof d.build_id);
+    const char *name = board_name();
+    strncpy(d.board, name ? name : "", sizeof d.board - 1u);
+    d.flags = dev.streaming ? AX_INFO_FLAG_STREAMING : 0u;
+    d.config = dev.cfg;
+    uint8_t p[AX_INFO_FIXED_LEN + AX_CFG_MAX_LEN];
+    queue_msg(AX_MSG_DEVICE_INFO, p, ax_info_encode(&d, p));
+}
+
+/* Sends queued replies while whole frames fit; returns true if the queue is empty. */
+static bool flush_queue(void)
+{
+    while (dev.q_count > 0) {
+        struct ctrl_msg *m = &dev.q[dev.q_head];
+        if (board_host_tx_space() < wire_len(m->len)) {
+            return false;
+        }
+        if (m->type == AX_MSG_PONG) {
+            /* t_tx is when the pong is handed to the link, not when it was queued */
+            ax_put_u32(&m->payload[8], board_micros());
+        }
+        uint8_t wire[AX_MAX_WIRE];
+        size_t n = ax_frame_encode(m->type, m->payload, m->len, wire);
+        board_host_write(wire, n);
+        dev.q_head = (uint8_t)((dev.q_head + 1u) % CTRL_QUEUE_LEN);
+        dev.q_count--;
+    }
+    return true;
+}
+
+/* ---- configuration ---- */
+
+static void fold_bus_counters(void)
+{
+    dev.sweeps_base += dev.buses.sweeps;
+    for (unsigned i = 0; i < AX_ST_COUNT; i++) {
+        dev.by_status_base[i] += dev.buses.by_status[i];
+    }
+    for (unsigned i = 0; i < AX_NUM_ENCODERS; i++) {
+        dev.faults_base[i] += dev.buses.faults[i];
+    }
+}
+
+static void ticker_reset(uint32_t now)
+{
+    dev.tick.rate = dev.cfg.rate_hz;
+    dev.tick.rem = 0;
+    dev.tick.next_us = now;
+}
+
+static void ticker_advance(void)
+{
+    uint32_t rate = dev.tick.rate ? dev.tick.rate : 1000000u / IDLE_SAMPLE_US;
+    dev.tick.next_us += 1000000u / rate;
+    dev.tick.rem += 1000000u % rate;
+    if (dev.tick.rem >= rate) {
+        dev.tick.rem -= rate;
+        dev.tick.next_us++;
+    }
+}
+
+/* Applies cfg to the buses; returns the first bus the board refused, or -1. */
+static int apply_config(const struct ax_config *cfg, uint32_t now)
+{
+    fold_bus_counters();
+    dev.cfg = *cfg;
+    ax_buses_configure(&dev.buses, &dev.cfg);
+    int refused = ax_buses_open(&dev.buses, now);
+    ticker_reset(now);
+    if (ax_buses_have_work(&dev.buses)) {
+        ax_buses_start_sweep(&dev.buses, now);
+    }
+    return refused;
+}
+
+static void bus_refused_error(int bus)
+{
+    char text[AX_ERROR_TEXT_MAX + 1];
+    struct ax_text t = {text, sizeof text, 0};
+    ax_text_str(&t, "bus ");
+    ax_text_uint(&t, (uint32_t)bus + 1u);
+    ax_text_str(&t, ": board cannot open it at ");
+    ax_text_uint(&t, dev.cfg.bus[bus].baud);
+    ax_text_str(&t, " baud");
+    queue_error(AX_ERR_BUS, (uint8_t)bus, (uint16_t)bus, text);
+}
+
+static void set_config(const uint8_t *p, size_t len, uint32_t now)
+{
+    struct ax_config next;
+    struct ax_cfg_error err;
+    if (!ax_config_parse(p, len, &next, &err)) {
+        queue_error(AX_ERR_CONFIG, err.field, err.index, err.text);
+        return; /* the running configuration stays */
+    }
+    struct ax_config old = dev.cfg;
+    int refused = apply_config(&next, now);
+    if (refused >= 0) {
+        bus_refused_error(refused);
+        dev.cfg_error = apply_config(&old, now) >= 0;
+        return;
+    }
+    dev.cfg_error = false;
+    uint8_t ack = AX_CMD_SET_CONFIG;
+    queue_msg(AX_MSG_ACK, &ack, 1);
+}
+
+/* ---- host commands ---- */
+
+static void bad_command(uint8_t type, const char *why, size_t got, size_t want)
+{
+    char text[AX_ERROR_TEXT_MAX + 1];
+    struct ax_text t = {text, sizeof text, 0};
+    const char *name = ax_msg_type_name(type);
+    ax_text_str(&t, "command ");
+    if (name) {
+        ax_text_str(&t, name);
+    } else {
+        ax_text_str(&t, "type ");
+        ax_text_uint(&t, type);
+    }
+    ax_text_str(&t, why);
+    if (want) {
+        ax_text_uint(&t, (uint32_t)got);
+        ax_text_str(&t, " bytes, expected ");
+        ax_text_uint(&t, (uint32_t)want);
+    }
+    queue_error(AX_ERR_BAD_COMMAND, type, 0, text);
+}
+
+static void handle_frame(uint32_t t_rx)
+{
+    uint8_t body[AX_MAX_BODY];
+    struct ax_frame f;
+    enum ax_frame_result r = ax_wire_decode(dev.rx, dev.rx_len, body, &f);
+    if (r == AX_FRAME_COBS || r == AX_FRAME_SHORT || r == AX_FRAME_CRC || r == AX_FRAME_VERSION) {
+        dev.host_rx_bad++; /* nothing in it can be trusted: no reply */
+        return;
+    }
+    if (r == AX_FRAME_UNKNOWN_TYPE) {
+        dev.host_rx_bad++;
+        bad_command(f.type, ": unknown type", 0, 0);
+        return;
+    }
+    if (r == AX_FRAME_LENGTH) {
+        size_t lo = 0;
+        size_t hi = 0;
+        ax_payload_len_range(f.type, &lo, &hi);
+        dev.host_rx_bad++;
+        bad_command(f.type, ": payload ", f.len, f.len < lo ? lo : hi);
+        return;
+    }
+    uint8_t ack = f.type;
+    switch (f.type) {
+    case AX_CMD_START:
+        dev.streaming = true;
+        queue_msg(AX_MSG_ACK, &ack, 1);
+        break;
+    case AX_CMD_STOP:
+        dev.streaming = false;
+        queue_msg(AX_MSG_ACK, &ack, 1);
+        break;
+    case AX_CMD_SET_RATE: {
+        uint16_t rate = ax_get_u16(f.payload);
+        if (rate > AX_MAX_RATE_HZ) {
+            char text[AX_ERROR_TEXT_MAX + 1];
+            struct ax_text t = {text, sizeof text, 0};
+            ax_text_str(&t, "rate: ");
+            ax_text_uint(&t, rate);
+            ax_text_str(&t, " Hz above 2000 (0 = one sample per sweep)");
+            queue_error(AX_ERR_RATE, 0, rate, text);
+            break;
+        }
+        dev.cfg.rate_hz = rate;
+        ticker_reset(board_micros());
+        queue_msg(AX_MSG_ACK, &ack, 1);
+        break;
+    }
+    case AX_CMD_SET_CONFIG: set_config(f.payload, f.len, board_micros()); break;
+    case AX_CMD_PING: {
+        uint8_t p[AX_PONG_LEN];
+        struct ax_pong pong = {ax_get_u32(f.payload), t_rx, 0};
+        queue_msg(AX_MSG_PONG, p, ax_pong_encode(&pong, p));
+        break;
+    }
+    case AX_CMD_GET_INFO: queue_info(); break;
+    case AX_CMD_GET_HEALTH: queue_health(board_micros()); break;
+    default:
+        dev.host_rx_bad++;
+        bad_command(f.type, ": not a host-to-device type", 0, 0);
+        break;
+    }
+}
+
+/* Takes host bytes; handles at most one complete frame per call so replies cannot pile up. */
+static void poll_host_rx(uint32_t now)
+{
+    if (dev.stage_pos >= dev.stage_len) {
+        dev.stage_len = (uint8_t)board_host_read(dev.stage, RX_CHUNK);
+        dev.stage_pos = 0;
+        dev.t_stage = now;
+    }
+    while (dev.stage_pos < dev.stage_len) {
+        uint8_t c = dev.stage[dev.stage_pos++];
+        if (c != 0) {
+            if (dev.rx_len < AX_MAX_WIRE) {
+                dev.rx[dev.rx_len++] = c;
+            } else {
+                dev.rx_overflow = true; /* longer than any frame: drop it up to the next 0x00 */
+            }
+            continue;
+        }
+        bool had = dev.rx_len > 0 || dev.rx_overflow;
+        if (dev.rx_overflow) {
+            dev.host_rx_bad++;
+        } else if (dev.rx_len > 0) {
+            handle_frame(dev.t_stage);
+        }
+        dev.rx_len = 0;
+        dev.rx_overflow = false;
+        if (had) {
+            return;
+        }
+    }
+}
+
+/* ---- samples ---- */
+
+static void send_can(const struct ax_sample *s)
+{
+    if (dev.can_next < AX_CAN_FRAMES_PER_SAMPLE) {
+        if (dev.can_next > 0) {
+            dev.can_dropped++; /* the older sample is half sent: finish it, drop this one */
+            return;
+        }
+        dev.can_dropped++; /* nothing of the older one left yet: replace it with the newer */
+    }
+    ax_can_pack(s, dev.can);
+    dev.can_next = 0;
+}
+
+static void poll_can(void)
+{
+    while (dev.can_next < AX_CAN_FRAMES_PER_SAMPLE) {
+        const struct ax_can_frame *f = &dev.can[dev.can_next];
+        if (!board_can_send(f->id, f->data, f->len)) {
+            return;
+        }
+        dev.can_next++;
+    }
+}
+
+static void emit_sample(uint32_t now)
+{
+    struct ax_sample s;
+    bool fault = false;
+    s.seq = dev.seq;
+    s.t_us = now;
+    for (uint8_t i = 0; i < AX_NUM_ENCODERS; i++) {
+        enum ax_status st = ax_buses_take_status(&dev.buses, i);
+        const struct ax_slot_state *slot = &dev.buses.slot[i];
+        bool known = i < dev.buses.n_encoders && slot->has_good;
+        uint32_t age = known ? now - slot->t_good : AX_AGE_SATURATED;
+        s.angle[i] = known ? slot->angle : 0u;
+        s.age_us[i] = (uint16_t)(age > AX_AGE_SATURATED ? AX_AGE_SATURATED : age);
+        s.status[i] = (uint8_t)st;
+        fault = fault || (st >= AX_ST_TIMEOUT && st <= AX_ST_TRUNCATED);
+        if (dev.streaming && (st == AX_ST_STALE || st == AX_ST_DISABLED)) {
+            dev.by_status_base[st]++; /* no attempt behind these: counted per sample */
+        }
+    }
+    dev.fault_seen = fault;
+    if (!dev.streaming) {
+        return;
+    }
+    dev.seq++; /* also for a dropped sample: the host sees the gap */
+    if (dev.cfg.flags & AX_CFG_FLAG_CAN) {
+        send_can(&s);
+    }
+    if (!flush_queue() || board_host_tx_space() < wire_len(AX_SAMPLE_LEN)) {
+        dev.samples_dropped++; /* never a partial frame; replies go first */
+        return;
+    }
+    uint8_t p[AX_SAMPLE_LEN];
+    uint8_t wire[AX_MAX_WIRE];
+    ax_sample_encode(&s, p);
+    board_host_write(wire, ax_frame_encode(AX_MSG_SAMPLE, p, AX_SAMPLE_LEN, wire));
+    dev.samples_sent++;
+}
+
+static void update_led(void)
+{
+    enum board_led_pattern p = dev.cfg_error    ? BOARD_LED_CONFIG_ERROR
+                               : dev.fault_seen ? BOARD_LED_ENCODER_FAULT
+                               : dev.streaming  ? BOARD_LED_STREAMING
+                                                : BOARD_LED_IDLE;
+    if ((int)p != dev.led) {
+        dev.led = (int)p;
+        board_led(p);
+    }
+}
+
+static uint32_t min_u32(uint32_t a, uint32_t b)
+{
+    return a < b ? a : b;
+}
+
+void device_init(void)
+{
+    memset(&dev, 0, sizeof dev);
+    dev.led = -1;
+    dev.can_next = AX_CAN_FRAMES_PER_SAMPLE;
+    dev.streaming = true; /* streams from power-up */
+    uint32_t now = board_micros();
+    dev.t_health = now;
+    struct ax_config cfg;
+    default_config(&cfg);
+    int refused = apply_config(&cfg, now);
+    queue_info();
+    if (refused >= 0) {
+        dev.cfg_error = true;
+        bus_refused_error(refused);
+    }
+    flush_queue();
+    update_led();
+}
+
+uint32_t device_poll(void)
+{
+    board_watchdog_kick();
+    uint32_t now = board_micros();
+
+    poll_host_rx(now);
+    flush_queue();
+
+    bool work = ax_buses_have_work(&dev.buses);
+    if (work) {
+        if (!ax_buses_sweep_active(&dev.buses)) {
+            ax_buses_start_sweep(&dev.buses, now);
+        }
+        if (ax_buses_poll(&dev.buses, now)) {
+            if (dev.cfg.rate_hz == 0) {
+                emit_sample(now);
+            }
+            /* next sweep at once: a bus whose silence is over writes its request now */
+            ax_buses_start_sweep(&dev.buses, now);
+            ax_buses_poll(&dev.buses, now);
+        }
+    }
+    bool ticked = dev.cfg.rate_hz != 0 || !work;
+    if (ticked && (int32_t)(now - dev.tick.next_us) >= 0) {
+        emit_sample(now);
+        ticker_advance();
+        if ((int32_t)(now - dev.tick.next_us) >= 0) {
+            dev.tick.next_us = now; /* fell behind by more than a period: don't burst */
+            ticker_advance();
+        }
+    }
+    if ((uint32_t)(now - dev.t_health) >= HEALTH_PERIOD_US) {
+        dev.t_health += HEALTH_PERIOD_US;
+        if ((uint32_t)(now - dev.t_health) >= HEALTH_PERIOD_US) {
+            dev.t_health = now;
+        }
+        queue_health(now);
+        flush_queue();
+    }
+    poll_can();
+    update_led();
+
+    uint32_t hint = min_u32(ax_buses_next_deadline(&dev.buses, now), MAX_HINT_US);
+    hint = min_u32(hint, HEALTH_PERIOD_US - min_u32(now - dev.t_health, HEALTH_PERIOD_US));
+    if (ticked) {
+        int32_t left = (int32_t)(dev.tick.next_us - now);
+        hint = min_u32(hint, left > 0 ? (uint32_t)left : 0u);
+    }
+    if (dev.q_count > 0 || dev.can_next < AX_CAN_FRAMES_PER_SAMPLE) {
+        hint = min_u32(hint, RETRY_US);
+    }
+    if (dev.stage_pos < dev.stage_len) {
+        hint = 0; /* host bytes already taken but not yet handled */
+    }
+    return hint;
+}

@@ -1,0 +1,132 @@
+"""Maps the MCU's microsecond clock onto the host's time.monotonic() from PING/PONG exchanges.
+
+Each exchange gives an NTP-style pair: the midpoint of the host's send/receive times against the
+midpoint of the MCU's receive/transmit times, uncertain by half the round trip minus the MCU's own
+turnaround. Long round trips (a scheduler hiccup, a queued frame ahead of the pong) are the only big
+errors, so only the exchanges with the shortest round trips in a sliding window feed a least-squares
+line; its slope absorbs the crystals' drift.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(slots=True, frozen=True)
+class Exchange:
+    t0_host: float  # host time the ping was written (s)
+    t_rx_mcu: int  # MCU time the ping arrived (us, unwrapped)
+    t_tx_mcu: int  # MCU time the pong left (us, unwrapped)
+    t3_host: float  # host time the pong was read (s)
+
+    @property
+    def rtt_s(self) -> float:
+        return (self.t3_host - self.t0_host) - (self.t_tx_mcu - self.t_rx_mcu) * 1e-6
+
+    @property
+    def mcu_mid_us(self) -> float:
+        return 0.5 * (self.t_rx_mcu + self.t_tx_mcu)
+
+    @property
+    def host_mid_s(self) -> float:
+        return 0.5 * (self.t0_host + self.t3_host)
+
+
+class ClockMap:
+    """host_s = offset + slope * (mcu_us - ref_us), refit after each exchange.
+
+    ``window``: exchanges kept (about a minute at 1 Hz, short enough to follow a drifting crystal);
+    ``keep``: fraction of them, shortest round trips first, used for the fit; ``min_span_s``: below this
+    MCU time span the slope is fixed at the nominal 1e-6 s/us, since a slope fitted over a short span is
+    mostly noise.
+    """
+
+    def __init__(self, window: int = 64, keep: float = 0.5, min_span_s: float = 1.0) -> None:
+        self.window = window
+        self.keep = keep
+        self.min_span_s = min_span_s
+        self._ex: deque[Exchange] = deque(maxlen=window)
+        self.exchanges = 0
+        self.rejected = 0
+        self._ref_us = 0.0
+        self._offset = math.nan
+        self._slope = 1e-6
+
+    @property
+    def synced(self) -> bool:
+        return not math.isnan(self._offset)
+
+    def reset(self) -> None:
+        self._ex.clear()
+        self._offset = math.nan
+        self._slope = 1e-6
+
+    def add(self, ex: Exchange) -> None:
+        if ex.rtt_s < 0 or ex.t_tx_mcu < ex.t_rx_mcu:
+            # Impossible timing (a pong paired with the wrong ping, a clock jump): never fit it.
+            self.rejected += 1
+            return
+        self._ex.append(ex)
+        self.exchanges += 1
+        self._fit()
+
+    def _fit(self) -> None:
+        ex = list(self._ex)
+        rtt = np.array([e.rtt_s for e in ex])
+        n_keep = max(1, math.ceil(len(ex) * self.keep))
+        idx = np.argsort(rtt, kind="stable")[:n_keep]
+        m = np.array([ex[i].mcu_mid_us for i in idx])
+        h = np.array([ex[i].host_mid_s for i in idx])
+        ref = float(m.mean())
+        span_s = float(m.max() - m.min()) * 1e-6
+        if len(idx) >= 3 and span_s >= self.min_span_s:
+            dm = m - ref
+            slope = float(np.dot(dm, h - h.mean()) / np.dot(dm, dm))
+            # A crystal is off by at most a few hundred ppm; anything else is a bad fit, keep nominal.
+            if abs(slope * 1e6 - 1.0) > 1e-3:
+                slope = 1e-6
+        else:
+            slope = 1e-6
+        self._slope = slope
+        self._ref_us = ref
+        self._offset = float(np.mean(h - slope * (m - ref)))
+
+    def to_host(self, t_mcu_us: float) -> float:
+        """Host time.monotonic() seconds of an (unwrapped) MCU time; nan before the first exchange."""
+        return self._offset + self._slope * (t_mcu_us - self._ref_us)
+
+    def to_host_array(self, t_mcu_us: np.ndarray) -> np.ndarray:
+        return self._offset + self._slope * (np.asarray(t_mcu_us, dtype=np.float64) - self._ref_us)
+
+    def to_mcu(self, t_host_s: float) -> float:
+        return self._ref_us + (t_host_s - self._offset) / self._slope
+
+    @property
+    def drift_ppm(self) -> float:
+        """How much faster the MCU clock runs than the host's, in ppm (nan before sync)."""
+        if not self.synced:
+            return math.nan
+        return (1e-6 / self._slope - 1.0) * 1e6
+
+    @property
+    def min_rtt_s(self) -> float:
+        return min((e.rtt_s for e in self._ex), default=math.nan)
+
+    def offset_us_at(self, t_mcu_us: float) -> float:
+        """host_us - mcu_us at an MCU time (the 'clock offset' users see)."""
+        return self.to_host(t_mcu_us) * 1e6 - t_mcu_us
+
+    def info(self, t_mcu_us: float | None = None) -> dict[str, float | int | bool]:
+        ref = self._ref_us if t_mcu_us is None else t_mcu_us
+        return {
+            "synced": self.synced,
+            "exchanges": self.exchanges,
+            "rejected": self.rejected,
+            "offset_us": round(self.offset_us_at(ref), 1) if self.synced else math.nan,
+            "drift_ppm": round(self.drift_ppm, 2) if self.synced else math.nan,
+            "rtt_min_us": round(self.min_rtt_s * 1e6, 1) if self._ex else math.nan,
+        }

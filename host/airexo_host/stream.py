@@ -1,0 +1,389 @@
+"""StreamReader: samples from a transport, with drop/fault/CRC accounting, stall detection and time sync.
+
+transport (bytes) -> protocol (frames, messages) -> here (unwrapped seq/time, counters, clock map).
+"""
+
+from __future__ import annotations
+
+import math
+import random
+import time
+from collections.abc import Callable, Iterator
+from typing import BinaryIO
+
+import numpy as np
+
+from . import protocol as P
+from .clock import ClockMap, Exchange
+from .transport import Transport, TransportError
+
+_SLOTS = np.arange(P.NUM_ENCODERS)
+
+
+class NoDeviceError(TransportError):
+    """Nothing that speaks the protocol answered in time."""
+
+
+class Unwrapper:
+    """Unwraps a modulo-2^bits counter by taking each value nearest to the previous one."""
+
+    def __init__(self, bits: int) -> None:
+        self.mod = 1 << bits
+        self.half = self.mod >> 1
+        self.last: int | None = None
+
+    def delta(self, v: int) -> int:
+        """Signed step from the previous value (0 for the first one); does not move."""
+        if self.last is None:
+            return 0
+        d = (v - self.last) % self.mod
+        return d - self.mod if d >= self.half else d
+
+    def __call__(self, v: int) -> int:
+        if self.last is None:
+            self.last = v
+        else:
+            self.last += self.delta(v)
+        return self.last
+
+    def peek(self, v: int) -> int:
+        return v if self.last is None else self.last + self.delta(v)
+
+
+class _CanDecoder:
+    """Turns the CAN transport's 40-byte records into samples (seq is 16 bits there)."""
+
+    def __init__(self) -> None:
+        from collections import Counter
+
+        self.rejects: Counter[str] = Counter()
+        self.frames = 0
+        self.bytes_in = 0
+        self._buf = b""
+
+    def feed(self, chunk: bytes) -> list[P.Message]:
+        self.bytes_in += len(chunk)
+        data = self._buf + chunk
+        n = len(data) // 40 * 40
+        self._buf = data[n:]
+        out: list[P.Message] = []
+        for off in range(0, n, 40):
+            frames = [data[off + 8 * k : off + 8 * k + 8] for k in range(5)]
+            try:
+                out.append(P.unpack_can(frames))
+            except P.ProtocolError as exc:
+                self.rejects[exc.reason] += 1
+        self.frames += len(out)
+        return out
+
+    def flush(self) -> None:
+        self._buf = b""
+
+
+class StreamReader:
+    """Reads a transport; ``poll()`` returns new samples, everything else updates the reader's state.
+
+    Counters: ``dropped`` (seq gaps), ``status_counts`` [16, 9] (per slot, per Status), ``decoder.rejects``
+    (frames refused, by reason; ``crc_errors`` for short), ``stalls`` (the link went quiet while streaming).
+    """
+
+    BURST_PINGS = 8  # quick pings at start so the clock map is usable within ~0.1 s
+    BURST_GAP_S = 0.01
+    PING_PERIOD_S = 1.0
+    PING_TIMEOUT_S = 0.5
+
+    def __init__(
+        self,
+        transport: Transport,
+        capture: BinaryIO | None = None,
+        stall_after_s: float = 0.5,
+        clock: ClockMap | None = None,
+        sync_clock: bool = True,
+        latency_keep: int = 1_000_000,
+    ) -> None:
+        self.t = transport
+        self.capture = capture
+        self.decoder: P.FrameDecoder | _CanDecoder
+        if transport.framing == "can":
+            self.decoder = _CanDecoder()
+            self._seq = Unwrapper(16)
+        else:
+            self.decoder = P.FrameDecoder()
+            self.decoder._synced = transport.frame_aligned
+            self._seq = Unwrapper(32)
+        self._tmcu = Unwrapper(32)
+        self.clock = clock or ClockMap()
+        self.sync_clock = sync_clock and transport.writable
+        self.stall_after_s = stall_after_s
+        self.samples = 0
+        self.dropped = 0
+        self.resets = 0
+        self.duplicates = 0
+        self.stalls = 0
+        self.stalled = False
+        self.first_seq: int | None = None
+        self.last_seq: int | None = None
+        self.status_counts = np.zeros((P.NUM_ENCODERS, P.ST_COUNT), np.int64)
+        self.last_status = np.full(P.NUM_ENCODERS, P.Status.DISABLED, np.uint8)
+        self.last: P.Sample | None = None
+        self.info: P.DeviceInfo | None = None
+        self.health: P.Health | None = None
+        self.errors: list[P.DeviceError] = []
+        self.acks: list[int] = []
+        self.unmatched_pongs = 0
+        self.latency_s: list[float] = []
+        self._latency_keep = latency_keep
+        self._pending: list[P.Sample] = []
+        self._pings: dict[int, float] = {}
+        self._pings_sent = 0
+        self._next_ping = 0.0
+        self._token = random.getrandbits(32)
+        self._last_rx = time.monotonic()
+        self._t_first_host: float | None = None
+        self._t_last_host: float | None = None
+        self.on_message: Callable[[P.Message], None] | None = None
+
+    # ---- counters ----
+    @property
+    def crc_errors(self) -> int:
+        return self.decoder.rejects["crc"]
+
+    @property
+    def frames(self) -> int:
+        return self.decoder.frames
+
+    @property
+    def rate_hz(self) -> float:
+        if self._t_first_host is None or self._t_last_host is None or self.samples < 2:
+            return 0.0
+        span = self._t_last_host - self._t_first_host
+        return (self.samples - 1) / span if span > 0 else 0.0
+
+    def latency_ms(self, q: float) -> float:
+        if not self.latency_s:
+            return math.nan
+        return float(np.percentile(np.asarray(self.latency_s), q)) * 1e3
+
+    # ---- commands ----
+    def send(self, cmd: P.Command) -> None:
+        self.t.write(P.encode(cmd))
+
+    def start(self) -> None:
+        self.send(P.Command(P.MsgType.CMD_START))
+
+    def stop(self) -> None:
+        self.send(P.Command(P.MsgType.CMD_STOP))
+
+    def ping(self) -> None:
+        self._token = (self._token + 1) & 0xFFFFFFFF
+        t0 = time.monotonic()
+        self._pings[self._token] = t0
+        self.send(P.Command(P.MsgType.CMD_PING, token=self._token))
+        self._pings_sent += 1
+        gap = self.BURST_GAP_S if self._pings_sent < self.BURST_PINGS else self.PING_PERIOD_S
+        self._next_ping = t0 + gap
+        # Forget pings whose pong never came (lost frame) so the table stays small.
+        for tok in [k for k, t in self._pings.items() if t0 - t > self.PING_TIMEOUT_S]:
+            del self._pings[tok]
+
+    def request(self, cmd: P.Command, want: Callable[[P.Message], bool], timeout: float) -> P.Message | None:
+        """Send ``cmd``, wait for the first message ``want`` accepts; samples meanwhile wait for poll()."""
+        self.send(cmd)
+        deadline = time.monotonic() + timeout
+        got: list[P.Message] = []
+
+        def hook(m: P.Message) -> None:
+            if not got and want(m):
+                got.append(m)
+
+        prev, self.on_message = self.on_message, hook
+        try:
+            while not got and time.monotonic() < deadline:
+                self._pending.extend(self._poll_once(min(0.05, max(0.0, deadline - time.monotonic()))))
+        finally:
+            self.on_message = prev
+        return got[0] if got else None
+
+    def set_config(self, cfg: P.Config, timeout: float = 1.0) -> None:
+        """Send a configuration; raises the device's refusal as ConfigError/TransportError."""
+        cfg.validate()
+        before = len(self.errors)
+        m = self.request(
+            P.Command(P.MsgType.CMD_SET_CONFIG, config=cfg),
+            lambda m: (
+                isinstance(m, P.DeviceError) or (isinstance(m, P.Ack) and m.cmd == P.MsgType.CMD_SET_CONFIG)
+            ),
+            timeout,
+        )
+        if m is None:
+            raise TransportError(f"{self.t.name}: no answer to SET_CONFIG within {timeout:g} s")
+        if isinstance(m, P.DeviceError):
+            del self.errors[before:]
+            raise TransportError(f"{self.t.name}: {m.describe()}")
+
+    def connect(self, timeout: float = 2.0, start: bool = True) -> None:
+        """Ask for device info, start streaming, begin time sync; NoDeviceError if nothing answers in time."""
+        deadline = time.monotonic() + timeout
+        if self.t.writable:
+            self.send(P.Command(P.MsgType.CMD_GET_INFO))
+            if start:
+                self.start()
+        while time.monotonic() < deadline:
+            self._pending.extend(self._poll_once(min(0.05, max(0.0, deadline - time.monotonic()))))
+            if self.info is not None or (not self.t.writable and self.frames > 0):
+                break
+            if self.t.eof:
+                break
+        if self.frames == 0:
+            rej = sum(self.decoder.rejects.values())
+            raise NoDeviceError(
+                f"no AirExo device answered on {self.t.name} within {timeout:g} s "
+                f"({self.decoder.bytes_in} bytes, {rej} bad frames): check the port, cable and baud"
+            )
+
+    # ---- reading ----
+    def poll(self, timeout: float = 0.05) -> list[P.Sample]:
+        if self._pending:
+            out, self._pending = self._pending, []
+            return out
+        return self._poll_once(timeout)
+
+    def samples_iter(self, seconds: float | None = None) -> Iterator[P.Sample]:
+        end = None if seconds is None else time.monotonic() + seconds
+        while (end is None or time.monotonic() < end) and not (self.t.eof and not self._pending):
+            yield from self.poll(0.05)
+
+    def _poll_once(self, timeout: float) -> list[P.Sample]:
+        now = time.monotonic()
+        if self.sync_clock and now >= self._next_ping:
+            self.ping()
+        wait = timeout
+        if self.sync_clock:
+            wait = max(0.0, min(timeout, self._next_ping - now))
+        chunk = self.t.read(wait)
+        t_rx = time.monotonic()
+        if not chunk:
+            if self.t.eof:
+                self.decoder.flush()
+            elif t_rx - self._last_rx > self.stall_after_s and not self.stalled and self.samples:
+                self.stalled = True
+                self.stalls += 1
+            return []
+        if self.capture is not None:
+            # Saved before decoding: a capture keeps every byte, good or bad.
+            self.capture.write(chunk)
+        msgs = self.decoder.feed(chunk)
+        t_done = time.monotonic()
+        if msgs:
+            self._last_rx = t_rx
+            self.stalled = False
+        out: list[P.Sample] = []
+        for m in msgs:
+            if isinstance(m, P.Sample):
+                if self._accept_sample(m, t_done):
+                    out.append(m)
+            else:
+                self._handle(m, t_rx)
+            if self.on_message is not None:
+                self.on_message(m)
+        return out
+
+    def _accept_sample(self, s: P.Sample, t_done: float) -> bool:
+        d = self._seq.delta(s.seq)
+        if self._seq.last is not None and d == 0:
+            self.duplicates += 1
+            return False
+        if self._seq.last is not None and d < 0:
+            # The sequence went back: the device restarted. Start counting afresh, times too.
+            self.resets += 1
+            self._seq = Unwrapper(self._seq.mod.bit_length() - 1)
+            self._tmcu = Unwrapper(32)
+            self.clock.reset()
+            self._pings.clear()
+            self._pings_sent = 0
+            d = 0
+        elif d > 1:
+            self.dropped += d - 1
+        s.seq = self._seq(s.seq)
+        s.t_mcu_us = self._tmcu(s.t_mcu_us)
+        if self.first_seq is None:
+            self.first_seq = s.seq
+        self.last_seq = s.seq
+        self.samples += 1
+        self.status_counts[_SLOTS, s.status] += 1
+        self.last_status = s.status
+        self.last = s
+        if self._t_first_host is None:
+            self._t_first_host = t_done
+        self._t_last_host = t_done
+        if self.clock.synced:
+            s.t_host = self.clock.to_host(s.t_mcu_us)
+            lat = t_done - s.t_host - self.t.wire_time_s(98)
+            if len(self.latency_s) < self._latency_keep:
+                self.latency_s.append(lat)
+        return True
+
+    def _handle(self, m: P.Message, t_rx: float) -> None:
+        if isinstance(m, P.Pong):
+            t0 = self._pings.pop(m.token, None)
+            if t0 is None:
+                self.unmatched_pongs += 1
+                return
+            rx = self._tmcu.peek(m.t_rx_us)
+            tx = rx + ((m.t_tx_us - m.t_rx_us) & 0xFFFFFFFF)
+            self.clock.add(Exchange(t0, rx, tx, t_rx))
+        elif isinstance(m, P.DeviceInfo):
+            self.info = m
+        elif isinstance(m, P.Health):
+            self.health = m
+        elif isinstance(m, P.DeviceError):
+            self.errors.append(m)
+        elif isinstance(m, P.Ack):
+            self.acks.append(m.cmd)
+
+    # ---- report ----
+    def encoder_counts(self) -> list[dict[str, int]]:
+        return [{P.STATUS_NAMES[k]: int(c) for k, c in enumerate(row) if c} for row in self.status_counts]
+
+    def summary(self) -> dict[str, object]:
+        t_ref = self.last.t_mcu_us if self.last is not None else None
+        return {
+            "source": self.t.name,
+            "device": None if self.info is None else self.info.describe(),
+            "frames": self.frames,
+            "samples": self.samples,
+            "first_seq": self.first_seq,
+            "last_seq": self.last_seq,
+            "rate_hz": round(self.rate_hz, 3),
+            "dropped": self.dropped,
+            "resets": self.resets,
+            "duplicates": self.duplicates,
+            "crc_errors": self.crc_errors,
+            "rejects": dict(self.decoder.rejects),
+            "bytes": self.decoder.bytes_in,
+            "stalls": self.stalls,
+            "latency_ms_p50": _r(self.latency_ms(50)),
+            "latency_ms_p99": _r(self.latency_ms(99)),
+            "clock": self.clock.info(t_ref),
+            "clock_offset_us": self.clock.info(t_ref)["offset_us"],
+            "encoders": self.encoder_counts(),
+            "device_health": None if self.health is None else _health_dict(self.health),
+            "device_errors": [e.describe() for e in self.errors],
+        }
+
+
+def _r(x: float) -> float | None:
+    return None if math.isnan(x) else round(x, 4)
+
+
+def _health_dict(h: P.Health) -> dict[str, object]:
+    return {
+        "t_us": h.t_us,
+        "sweeps": h.sweeps,
+        "samples_sent": h.samples_sent,
+        "samples_dropped": h.samples_dropped,
+        "host_rx_bad": h.host_rx_bad,
+        "can_dropped": h.can_dropped,
+        "by_status": dict(zip(P.STATUS_NAMES, h.by_status, strict=True)),
+        "faults": list(h.faults),
+    }

@@ -1,0 +1,112 @@
+"""CAN samples through python-can ("INTERFACE:CHANNEL", e.g. "virtual:ch0", "socketcan:can0").
+
+The firmware sends each sample as 5 classic frames, ids base+0 (header) .. base+4, in order. This
+transport only reassembles them: a header starts a sample, frames 1..4 must follow in order, anything
+else drops the partial sample (counted in ``incomplete``). A complete sample is handed on as the 40
+data bytes of its 5 frames; decoding them is the protocol's job.
+"""
+
+from __future__ import annotations
+
+import time
+
+from .base import Transport, TransportError
+
+FRAMES = 5
+RECORD_LEN = 8 * FRAMES
+
+
+def parse_spec(spec: str) -> tuple[str, str]:
+    interface, sep, channel = spec.partition(":")
+    if not sep or not interface or not channel:
+        raise TransportError(f"CAN spec {spec!r} is not INTERFACE:CHANNEL (e.g. virtual:ch0, socketcan:can0)")
+    return interface, channel
+
+
+class CanTransport(Transport):
+    framing = "can"
+    writable = False
+
+    def __init__(self, spec: str, base_id: int, bus: object | None = None) -> None:
+        super().__init__(spec)
+        self.interface, self.channel = parse_spec(spec)
+        self.base_id = base_id
+        self._bus = bus  # an already open can.BusABC (tests), else opened here
+        self._own_bus = bus is None
+        self._parts: list[bytes] = []
+        self.frames = 0
+        self.incomplete = 0  # partial samples dropped (a frame lost, out of order, wrong length)
+        self.foreign = 0  # frames with other ids (other traffic on the bus), ignored
+        self.error_frames = 0
+
+    def open(self) -> None:
+        if self._bus is not None:
+            return
+        import can
+
+        try:
+            self._bus = can.Bus(interface=self.interface, channel=self.channel)
+        except (can.CanError, OSError, ValueError, ImportError, NotImplementedError) as exc:
+            raise TransportError(
+                f"CAN {self.name} cannot be opened ({exc}): "
+                f"check the interface name and `ip link show {self.channel}`"
+            ) from None
+
+    def close(self) -> None:
+        if self._bus is not None and self._own_bus:
+            self._bus.shutdown()
+        self._bus = None
+
+    def _take(self, msg: object) -> bytes | None:
+        self.frames += 1
+        if msg.is_error_frame:
+            self.error_frames += 1
+            self._drop()
+            return None
+        k = msg.arbitration_id - self.base_id
+        if msg.is_extended_id or not 0 <= k < FRAMES:
+            self.foreign += 1
+            return None
+        if msg.is_remote_frame or len(msg.data) != 8:
+            self._drop()
+            return None
+        if k == 0:
+            self._drop()
+            self._parts = [bytes(msg.data)]
+            return None
+        if len(self._parts) != k:
+            self._drop()
+            return None
+        self._parts.append(bytes(msg.data))
+        if len(self._parts) == FRAMES:
+            rec = b"".join(self._parts)
+            self._parts = []
+            return rec
+        return None
+
+    def _drop(self) -> None:
+        if self._parts:
+            self.incomplete += 1
+            self._parts = []
+
+    def read(self, timeout: float) -> bytes:
+        if self._bus is None:
+            raise TransportError(f"CAN {self.name} is not open")
+        out = bytearray()
+        deadline = time.monotonic() + timeout
+        wait = timeout
+        while True:
+            try:
+                msg = self._bus.recv(wait)
+            except Exception as exc:  # python-can raises CanOperationError and OS errors alike
+                raise TransportError(f"CAN {self.name} failed: {exc}") from None
+            if msg is None:
+                break
+            rec = self._take(msg)
+            if rec is not None:
+                out += rec
+            # Hand on what is complete as soon as nothing more is queued.
+            wait = 0.0 if out else max(0.0, deadline - time.monotonic())
+            if len(out) >= RECORD_LEN * 256:
+                break
+        return bytes(out)

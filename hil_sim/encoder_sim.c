@@ -1,0 +1,306 @@
+#include "encoder_sim.h"
+
+#include <string.h>
+
+#include "modbus.h" /* the firmware's CRC-16/MODBUS: one implementation in the tree */
+
+#define EXC_ILLEGAL_FUNCTION 0x01u
+#define EXC_ILLEGAL_ADDRESS 0x02u
+#define EXC_ILLEGAL_VALUE 0x03u
+#define EXC_DEVICE_FAILURE 0x04u
+
+static uint64_t char_ns_for(uint32_t baud)
+{
+    return baud ? (10000000000ULL + baud / 2u) / baud : 0;
+}
+
+void encsim_init(struct encsim_bus *bus, uint32_t baud, uint64_t latency_ns, const struct motion *m,
+                 struct faults *f)
+{
+    memset(bus, 0, sizeof *bus);
+    bus->baud = baud;
+    bus->char_ns = char_ns_for(baud);
+    bus->latency_ns = latency_ns;
+    bus->motion = m;
+    bus->faults = f;
+    bus->reply_slot = -1;
+}
+
+bool encsim_add_slave(struct encsim_bus *bus, uint8_t id, uint8_t profile, uint8_t slot)
+{
+    if (bus->n_slaves >= AX_NUM_ENCODERS || slot >= AX_NUM_ENCODERS) {
+        return false;
+    }
+    struct encsim_slave *s = &bus->slave[bus->n_slaves++];
+    memset(s, 0, sizeof *s);
+    s->id = id;
+    s->profile = profile;
+    s->slot = slot;
+    return true;
+}
+
+uint64_t encsim_txn_ns(uint32_t baud, uint8_t profile)
+{
+    const unsigned reply = (profile == AX_PROFILE_BRT) ? 9u : 7u;
+    return (8u + reply) * char_ns_for(baud);
+}
+
+static struct encsim_slave *find_slave(struct encsim_bus *bus, uint8_t id)
+{
+    for (unsigned i = 0; i < bus->n_slaves; i++) {
+        if (bus->slave[i].id == id) {
+            return &bus->slave[i];
+        }
+    }
+    return NULL;
+}
+
+static int slot_of_id(struct encsim_bus *bus, uint8_t id)
+{
+    const struct encsim_slave *s = find_slave(bus, id);
+    return s ? (int)s->slot : -1;
+}
+
+static void put_crc(uint8_t *frame, unsigned len_without_crc)
+{
+    const uint16_t crc = mb_crc16(frame, len_without_crc);
+    frame[len_without_crc] = (uint8_t)(crc & 0xFFu);
+    frame[len_without_crc + 1u] = (uint8_t)(crc >> 8);
+}
+
+static unsigned build_exception(uint8_t *out, uint8_t id, uint8_t fc, uint8_t code)
+{
+    out[0] = id;
+    out[1] = (uint8_t)(fc | 0x80u);
+    out[2] = code;
+    put_crc(out, 3u);
+    return 5u;
+}
+
+/* Register file of one encoder model; false if reg is not readable. */
+static bool read_register(const struct encsim_slave *s, uint16_t reg, uint32_t value, uint16_t *out)
+{
+    if (s->profile == AX_PROFILE_AIREXO) {
+        if (reg == 0x0041u) {
+            *out = (uint16_t)(value & 0x0FFFu);
+            return true;
+        }
+        return false;
+    }
+    /* BRT: 0-1 32-bit multi-turn value (high word first), 2 turns, 3 single-turn value,
+     * 4 address, 5 baud code (FACTS.md, "Briter BRT"). */
+    switch (reg) {
+    case 0x0000u: *out = (uint16_t)(value >> 16); return true;
+    case 0x0001u: *out = (uint16_t)(value & 0xFFFFu); return true;
+    case 0x0002u: *out = (uint16_t)((int32_t)value >> 12); return true;
+    case 0x0003u: *out = (uint16_t)(value & 0x0FFFu); return true;
+    case 0x0004u: *out = s->id; return true;
+    case 0x0005u: *out = 4u; return true; /* code for 115200 in the vendor table; informational */
+    default: return false;
+    }
+}
+
+static void record_capture(struct encsim_bus *bus, unsigned slot, uint64_t t_ns, uint16_t truth, uint16_t sent,
+                           int fault)
+{
+    struct encsim_capture *c = &bus->history[slot][bus->history_n[slot] % ENCSIM_HISTORY];
+    bus->history_n[slot]++;
+    c->t_ns = t_ns;
+    c->truth = truth;
+    c->sent = sent;
+    c->fault = (int8_t)fault;
+    c->corrupted = false;
+}
+
+static void process_frame(struct encsim_bus *bus, uint64_t t_end, uint64_t t_detect)
+{
+    const unsigned len = bus->req_len;
+    bus->req_len = 0;
+    if (len == 0) {
+        return;
+    }
+    bus->stats.requests++;
+    struct faults *f = bus->faults;
+    const int clean_slot = slot_of_id(bus, bus->req_clean[0]);
+    if (memcmp(bus->req, bus->req_clean, len) != 0 && clean_slot >= 0) {
+        /* The request this slot was meant to get was flipped on the line. */
+        faults_count(f, FAULT_BIT_ERROR_REQUEST, (unsigned)clean_slot);
+        faults_count(f, FAULT_BIT_ERROR, (unsigned)clean_slot);
+    }
+    const uint8_t *q = bus->req;
+    if (bus->req_overflow || len < 4u || mb_crc16(q, len - 2u) != (uint16_t)(q[len - 2u] | (q[len - 1u] << 8))) {
+        bus->stats.bad_requests++;
+        bus->req_overflow = false;
+        return;
+    }
+    struct encsim_slave *s = find_slave(bus, q[0]);
+    if (s == NULL) {
+        bus->stats.unknown_id++;
+        return;
+    }
+    int fault = faults_draw(f, s->slot);
+    const uint16_t truth = motion_counts(bus->motion, s->slot, t_end);
+    uint32_t value = (s->profile == AX_PROFILE_BRT) ? motion_multiturn(bus->motion, s->slot, t_end) : truth;
+    if (fault == FAULT_STUCK) {
+        if (s->has_last) {
+            value = s->last_value;
+        } else {
+            fault = FAULT_NONE; /* nothing to freeze yet */
+        }
+    }
+    s->last_value = value;
+    s->has_last = true;
+
+    uint8_t *r = bus->reply;
+    unsigned rlen;
+    const uint8_t fc = q[1];
+    if (fc != 0x03u) {
+        rlen = build_exception(r, s->id, fc, EXC_ILLEGAL_FUNCTION);
+    } else if (len != 8u) {
+        rlen = build_exception(r, s->id, fc, EXC_ILLEGAL_VALUE);
+    } else {
+        const uint16_t reg = (uint16_t)((q[2] << 8) | q[3]);
+        const uint16_t count = (uint16_t)((q[4] << 8) | q[5]);
+        if (count == 0u || count > 12u) {
+            rlen = build_exception(r, s->id, fc, EXC_ILLEGAL_VALUE);
+        } else {
+            bool ok = true;
+            r[0] = s->id;
+            r[1] = fc;
+            r[2] = (uint8_t)(2u * count);
+            for (uint16_t i = 0; i < count && ok; i++) {
+                uint16_t w = 0;
+                ok = read_register(s, (uint16_t)(reg + i), value, &w);
+                r[3u + 2u * i] = (uint8_t)(w >> 8);
+                r[4u + 2u * i] = (uint8_t)(w & 0xFFu);
+            }
+            if (ok) {
+                rlen = 3u + 2u * count;
+                put_crc(r, rlen);
+                rlen += 2u;
+            } else {
+                rlen = build_exception(r, s->id, fc, EXC_ILLEGAL_ADDRESS);
+            }
+        }
+    }
+
+    switch (fault) {
+    case FAULT_NO_REPLY: rlen = 0; break;
+    case FAULT_BAD_CRC: r[rlen - 2u] ^= (uint8_t)faults_uniform(f, 1u, 255u); break;
+    case FAULT_WRONG_ID:
+        r[0] = (uint8_t)(s->id % 247u + 1u);
+        put_crc(r, rlen - 2u);
+        break;
+    case FAULT_TRUNCATED: rlen = faults_uniform(f, 1u, rlen - 1u); break;
+    case FAULT_EXCEPTION: rlen = build_exception(r, s->id, fc, EXC_DEVICE_FAILURE); break;
+    default: break;
+    }
+    if (fault != FAULT_NONE) {
+        faults_count(f, fault, s->slot);
+    }
+    record_capture(bus, s->slot, t_end, truth, (uint16_t)(value & 0x0FFFu), fault);
+    bus->reply_len = rlen;
+    bus->reply_pos = 0;
+    const uint64_t t0 = t_end + bus->latency_ns;
+    bus->reply_t0 = t0 > t_detect ? t0 : t_detect;
+    bus->reply_slot = s->slot;
+    bus->reply_corrupted = false;
+    if (rlen > 0) {
+        bus->stats.replies++;
+    }
+}
+
+void encsim_advance(struct encsim_bus *bus, uint64_t now_ns)
+{
+    /* A frame shorter than a request ends with a gap of more than 1.5 characters. */
+    const uint64_t gap = bus->char_ns * 3u / 2u;
+    if (bus->req_len > 0 && now_ns > bus->last_master_ns + gap) {
+        process_frame(bus, bus->last_master_ns, bus->last_master_ns + gap);
+    }
+}
+
+void encsim_master_byte(struct encsim_bus *bus, uint8_t byte, uint64_t t_end_ns)
+{
+    const uint64_t start = t_end_ns - bus->char_ns;
+    encsim_advance(bus, start);
+    if (bus->reply_pos < bus->reply_len) {
+        /* The slave is (or is about to be) driving: both ends talk, the reply is lost. */
+        bus->stats.collisions++;
+        bus->reply_len = bus->reply_pos;
+    }
+    if (bus->req_len == 0 && bus->any_activity) {
+        /* 3.5 characters of silence before a frame, less 1 us of MCU clock granularity. */
+        const uint64_t need = bus->char_ns * 7u / 2u;
+        if (start + 1000u < bus->last_activity_ns + need) {
+            bus->stats.short_silence++;
+        }
+    }
+    const uint8_t first = bus->req_len ? bus->req_clean[0] : byte;
+    const int slot = slot_of_id(bus, first);
+    const uint8_t on_line = slot >= 0 ? faults_line_byte(bus->faults, &bus->line_to_slaves, (unsigned)slot, byte) : byte;
+    if (bus->req_len < ENCSIM_MAX_FRAME) {
+        bus->req[bus->req_len] = on_line;
+        bus->req_clean[bus->req_len] = byte;
+        bus->req_len++;
+    } else {
+        bus->req_overflow = true;
+    }
+    bus->last_master_ns = t_end_ns;
+    bus->last_activity_ns = t_end_ns;
+    bus->any_activity = true;
+    if (bus->req_len == 8u) {
+        process_frame(bus, t_end_ns, t_end_ns);
+    }
+}
+
+uint64_t encsim_next_event(const struct encsim_bus *bus)
+{
+    if (bus->reply_pos < bus->reply_len) {
+        return bus->reply_t0 + (uint64_t)(bus->reply_pos + 1u) * bus->char_ns;
+    }
+    if (bus->req_len > 0) {
+        return bus->last_master_ns + bus->char_ns * 3u / 2u + 1u;
+    }
+    return UINT64_MAX;
+}
+
+bool encsim_take_reply(struct encsim_bus *bus, uint64_t now_ns, uint8_t *byte, uint64_t *t_end_ns)
+{
+    encsim_advance(bus, now_ns);
+    if (bus->reply_pos >= bus->reply_len) {
+        return false;
+    }
+    const uint64_t t = bus->reply_t0 + (uint64_t)(bus->reply_pos + 1u) * bus->char_ns;
+    if (t > now_ns) {
+        return false;
+    }
+    const unsigned slot = (unsigned)bus->reply_slot;
+    const uint8_t sent = bus->reply[bus->reply_pos++];
+    const uint8_t got = faults_line_byte(bus->faults, &bus->line_to_master, slot, sent);
+    if (got != sent && !bus->reply_corrupted) {
+        bus->reply_corrupted = true;
+        faults_count(bus->faults, FAULT_BIT_ERROR_REPLY, slot);
+        faults_count(bus->faults, FAULT_BIT_ERROR, slot);
+        bus->history[slot][(bus->history_n[slot] - 1u) % ENCSIM_HISTORY].corrupted = true;
+    }
+    bus->last_activity_ns = t;
+    *byte = got;
+    *t_end_ns = t;
+    return true;
+}
+
+const struct encsim_capture *encsim_find_capture(const struct encsim_bus *bus, unsigned slot, uint64_t t_ns)
+{
+    const unsigned n = bus->history_n[slot] < ENCSIM_HISTORY ? bus->history_n[slot] : ENCSIM_HISTORY;
+    const struct encsim_capture *best = NULL;
+    uint64_t best_d = UINT64_MAX;
+    for (unsigned i = 0; i < n; i++) {
+        const struct encsim_capture *c = &bus->history[slot][i];
+        const uint64_t d = c->t_ns > t_ns ? c->t_ns - t_ns : t_ns - c->t_ns;
+        if (d < best_d) {
+            best_d = d;
+            best = c;
+        }
+    }
+    return best;
+}

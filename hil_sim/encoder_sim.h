@@ -1,0 +1,113 @@
+/*
+ * Simulated RS-485 bus of Modbus RTU encoder slaves (the "world" side of a bus).
+ *
+ * Independent of any board model: a master (the sim's board port, or the QEMU bridge in
+ * hil_sim/qemu/) feeds each byte it puts on the line with the time that byte's stop bit
+ * ends, and takes reply bytes with the time each one's stop bit ends on the line. Times are
+ * nanoseconds on the world's clock; every character is 10 bit times (8N1) at the bus baud.
+ *
+ *   encsim_master_byte(bus, b, t)        master byte on the line, finished at t
+ *   encsim_next_event(bus)               when the next reply byte is due (UINT64_MAX: none)
+ *   encsim_take_reply(bus, now, &b, &t)  next reply byte due at or before now
+ *
+ * A slave answers only a whole, CRC-valid request addressed to its id: 8 bytes, or what
+ * came before a gap of more than 1.5 characters. Its reply starts latency after the end of
+ * the request; the angle it reports is the motion script at that instant (the capture).
+ * FC03 on the profile's registers gives the value, any other register exception 02, any
+ * other function exception 01. Faults (faults.h) are drawn per valid request.
+ */
+#ifndef HIL_SIM_ENCODER_SIM_H
+#define HIL_SIM_ENCODER_SIM_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "airexo_proto.h"
+#include "faults.h"
+#include "motion.h"
+
+#define ENCSIM_MAX_FRAME 32u
+#define ENCSIM_HISTORY 8u /* captures remembered per slot, for matching samples to truth */
+
+struct encsim_slave {
+    uint8_t id;
+    uint8_t profile; /* enum ax_profile */
+    uint8_t slot;    /* 0..15: which motion-script joint it reads */
+    bool has_last;
+    uint32_t last_value; /* value of the previous reply (what a stuck encoder repeats) */
+};
+
+/* One capture: a valid request the slave answered (or was meant to answer). */
+struct encsim_capture {
+    uint64_t t_ns;    /* end of the request = capture instant */
+    uint16_t truth;   /* script counts 0..4095 at t_ns */
+    uint16_t sent;    /* counts the reply carried (differs from truth only when stuck) */
+    int8_t fault;     /* enum fault_kind drawn for it (FAULT_NONE if clean) */
+    bool corrupted;   /* a bit error hit its reply */
+};
+
+struct encsim_stats {
+    uint32_t requests;        /* frames the slaves saw (valid or not) */
+    uint32_t bad_requests;    /* CRC wrong or frame malformed: ignored */
+    uint32_t unknown_id;      /* valid requests for an id nobody has */
+    uint32_t replies;         /* replies started */
+    uint32_t collisions;      /* master drove the line while a slave was replying */
+    uint32_t short_silence;   /* request began < 3.5 characters after the last activity */
+};
+
+struct encsim_bus {
+    uint32_t baud;
+    uint64_t char_ns; /* 10 bit times */
+    uint64_t latency_ns;
+    unsigned n_slaves;
+    struct encsim_slave slave[AX_NUM_ENCODERS];
+    const struct motion *motion;
+    struct faults *faults;
+
+    /* request being received */
+    uint8_t req[ENCSIM_MAX_FRAME];
+    uint8_t req_clean[ENCSIM_MAX_FRAME]; /* as the master sent it, before bit errors */
+    unsigned req_len;
+    bool req_overflow;
+    uint64_t last_master_ns;   /* end of the last master byte */
+    uint64_t last_activity_ns; /* end of the last byte on the line, either direction */
+    bool any_activity;
+
+    /* reply being sent: byte i ends at reply_t0 + (i+1) * char_ns */
+    uint8_t reply[ENCSIM_MAX_FRAME];
+    unsigned reply_len;
+    unsigned reply_pos;
+    uint64_t reply_t0;
+    int reply_slot; /* -1: none */
+    bool reply_corrupted;
+
+    struct bitline line_to_slaves;
+    struct bitline line_to_master;
+
+    struct encsim_capture history[AX_NUM_ENCODERS][ENCSIM_HISTORY];
+    unsigned history_n[AX_NUM_ENCODERS]; /* total captures per slot (ring index = n % H) */
+    struct encsim_stats stats;
+};
+
+/* Empty bus at baud; add slaves with encsim_add_slave. latency in ns. */
+void encsim_init(struct encsim_bus *bus, uint32_t baud, uint64_t latency_ns, const struct motion *m,
+                 struct faults *f);
+bool encsim_add_slave(struct encsim_bus *bus, uint8_t id, uint8_t profile, uint8_t slot);
+
+void encsim_master_byte(struct encsim_bus *bus, uint8_t byte, uint64_t t_end_ns);
+
+/* Completes a request that ended with a gap (fewer than 8 bytes) once now is past it. */
+void encsim_advance(struct encsim_bus *bus, uint64_t now_ns);
+
+uint64_t encsim_next_event(const struct encsim_bus *bus);
+
+/* Next reply byte whose stop bit ends at or before now; false if none is due. */
+bool encsim_take_reply(struct encsim_bus *bus, uint64_t now_ns, uint8_t *byte, uint64_t *t_end_ns);
+
+/* The capture of slot whose instant is closest to t_ns (NULL if the slot has none). */
+const struct encsim_capture *encsim_find_capture(const struct encsim_bus *bus, unsigned slot, uint64_t t_ns);
+
+/* Wire time of one transaction for a profile: (8 + reply length) characters, in ns. */
+uint64_t encsim_txn_ns(uint32_t baud, uint8_t profile);
+
+#endif

@@ -1,0 +1,73 @@
+/*
+ * Fault injector for the simulated encoder buses.
+ *
+ * Spec: comma-separated items, "kind=rate" (every slot) or "kind@slot=rate" (one slot,
+ * 0..15; a later item overrides an earlier one for that slot).
+ *   no_reply, bad_crc, wrong_id, truncated, exception, stuck: probability per request
+ *       (0..1) that the slave answers this way; at most one of them hits a request, so
+ *       their sum for a slot must be <= 1.
+ *   bit_error: probability per data bit on the RS-485 line, both directions (requests
+ *       and replies), drawn with exact exponential skipping so low rates cost nothing.
+ * Every injection is counted against the slot whose request it hit. A bit error counts
+ * once per corrupted transaction: as bit_error_request when it flipped a request (the
+ * slave then stays silent: the master sees a timeout) or bit_error_reply when it flipped
+ * a reply; bit_error is their sum.
+ */
+#ifndef HIL_SIM_FAULTS_H
+#define HIL_SIM_FAULTS_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "airexo_proto.h"
+#include "rng.h"
+
+enum fault_kind {
+    FAULT_NONE = -1,
+    FAULT_NO_REPLY = 0,
+    FAULT_BAD_CRC,
+    FAULT_WRONG_ID,
+    FAULT_TRUNCATED,
+    FAULT_EXCEPTION,
+    FAULT_STUCK,
+    FAULT_BIT_ERROR, /* last kind a spec may name */
+    FAULT_BIT_ERROR_REQUEST,
+    FAULT_BIT_ERROR_REPLY,
+    FAULT_COUNTERS
+};
+#define FAULT_SPEC_KINDS (FAULT_BIT_ERROR + 1)
+#define FAULT_TXN_KINDS FAULT_BIT_ERROR /* the per-request kinds, before bit_error */
+
+typedef uint32_t fault_counts[FAULT_COUNTERS][AX_NUM_ENCODERS];
+
+struct faults {
+    double rate[FAULT_SPEC_KINDS][AX_NUM_ENCODERS];
+    struct rng rng;
+    bool enabled; /* off until the world is configured, so set-up traffic is not hit */
+    fault_counts injected;
+};
+
+/* One direction of one line: the exponential "hazard" left before the next bit flip. */
+struct bitline {
+    double hazard_left;
+};
+
+const char *fault_name(int kind);
+
+/* Parse spec into f (rates only; zeroed first). On error writes a one-line message to
+ * err and returns false. An empty or NULL spec means no faults. */
+bool faults_parse(struct faults *f, const char *spec, uint64_t seed, char *err, size_t err_len);
+
+/* Draw the per-request fault for a request to slot (FAULT_NONE most of the time). */
+int faults_draw(struct faults *f, unsigned slot);
+
+/* Uniform integer in [lo, hi] from the fault stream (truncation length, CRC xor, ...). */
+uint32_t faults_uniform(struct faults *f, uint32_t lo, uint32_t hi);
+
+/* Pass one byte through a line with slot's bit error rate; returns the (maybe flipped) byte. */
+uint8_t faults_line_byte(struct faults *f, struct bitline *line, unsigned slot, uint8_t byte);
+
+void faults_count(struct faults *f, int kind, unsigned slot);
+
+#endif

@@ -1,0 +1,178 @@
+/* Real-time run: world clock = CLOCK_MONOTONIC, host link = a pseudo-terminal. One thread:
+ * firmware poll, encoder world and pty I/O interleave in one loop, so fault accounting
+ * stays exact. */
+#define _GNU_SOURCE /* ppoll, posix_openpt, cfmakeraw */
+#include <errno.h>
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <termios.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "device.h"
+#include "sim.h"
+
+#define MAX_SLEEP_NS 200000u /* never sleep longer than 200 us: bytes keep line rate */
+
+static uint64_t mono_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (uint64_t)ts.tv_sec * 1000000000u + (uint64_t)ts.tv_nsec;
+}
+
+static int open_pty(char *path, size_t path_len, int *slave_fd, char *err, size_t err_len)
+{
+    const int m = posix_openpt(O_RDWR | O_NOCTTY);
+    if (m < 0 || grantpt(m) != 0 || unlockpt(m) != 0) {
+        snprintf(err, err_len, "cannot create a pseudo-terminal: %s", strerror(errno));
+        return -1;
+    }
+    const char *name = ptsname(m);
+    if (name == NULL) {
+        snprintf(err, err_len, "ptsname failed: %s", strerror(errno));
+        close(m);
+        return -1;
+    }
+    snprintf(path, path_len, "%s", name);
+    /* Keep our own slave fd open: without one the master reads EIO and polls POLLHUP
+     * until a host opens it, and again after each host closes it. */
+    const int s = open(path, O_RDWR | O_NOCTTY);
+    if (s < 0) {
+        snprintf(err, err_len, "cannot open pty slave %s: %s", path, strerror(errno));
+        close(m);
+        return -1;
+    }
+    struct termios t;
+    if (tcgetattr(s, &t) == 0) {
+        cfmakeraw(&t);
+        tcsetattr(s, TCSANOW, &t);
+    }
+    fcntl(m, F_SETFL, fcntl(m, F_GETFL) | O_NONBLOCK);
+    *slave_fd = s;
+    return m;
+}
+
+static void drain_tx(int fd, bool *blocked)
+{
+    struct sim *s = &g_sim;
+    *blocked = false;
+    while (s->host_tx_count > 0u) {
+        const unsigned run = SIM_HOST_BUF - s->host_tx_head;
+        const size_t n = s->host_tx_count < run ? s->host_tx_count : run;
+        const ssize_t w = write(fd, &s->host_tx[s->host_tx_head], n);
+        if (w <= 0) {
+            *blocked = true; /* host not reading: keep the bytes, the core sees less space */
+            return;
+        }
+        s->host_tx_head = (s->host_tx_head + (unsigned)w) % SIM_HOST_BUF;
+        s->host_tx_count -= (unsigned)w;
+    }
+}
+
+static void read_rx(int fd)
+{
+    struct sim *s = &g_sim;
+    uint8_t buf[512];
+    const size_t space = SIM_HOST_BUF - s->host_rx_count;
+    if (space == 0) {
+        return;
+    }
+    const ssize_t r = read(fd, buf, space < sizeof buf ? space : sizeof buf);
+    for (ssize_t i = 0; i < r; i++) {
+        s->host_rx[(s->host_rx_head + s->host_rx_count) % SIM_HOST_BUF] = buf[i];
+        s->host_rx_count++;
+    }
+}
+
+static void rt_iteration(int fd, bool *blocked)
+{
+    struct sim *s = &g_sim;
+    s->now_ns = mono_ns();
+    if (fd >= 0) {
+        read_rx(fd);
+    }
+    sim_world_advance_now();
+    const uint32_t hint = device_poll();
+    s->st.polls++;
+    if (fd >= 0) {
+        drain_tx(fd, blocked);
+    }
+    uint64_t sleep_ns = (uint64_t)hint * 1000u;
+    const uint64_t now = mono_ns();
+    const uint64_t ev = sim_world_next_event();
+    if (ev != UINT64_MAX) {
+        const uint64_t d = ev > now ? ev - now : 0;
+        sleep_ns = d < sleep_ns ? d : sleep_ns;
+    }
+    sleep_ns = sleep_ns < MAX_SLEEP_NS ? sleep_ns : MAX_SLEEP_NS;
+    if (sleep_ns == 0) {
+        return;
+    }
+    struct timespec ts = {0, (long)sleep_ns};
+    if (fd >= 0) {
+        struct pollfd p = {fd, (short)(POLLIN | (*blocked ? POLLOUT : 0)), 0};
+        ppoll(&p, 1, &ts, NULL);
+    } else {
+        nanosleep(&ts, NULL);
+    }
+}
+
+int sim_run_realtime(char *err, size_t err_len)
+{
+    struct sim *s = &g_sim;
+    bool blocked = false;
+    /* Let the core take the sim's configuration before a host is attached, so a refusal is
+     * reported here (exit 2) and not as a silent pty. */
+    const uint64_t t_cfg = mono_ns();
+    while (!s->st.config_acked && !s->st.config_refused && mono_ns() - t_cfg < 2000000000u && !g_sim_stop) {
+        rt_iteration(-1, &blocked);
+    }
+    if (s->st.config_refused) {
+        snprintf(err, err_len, "the firmware refused the configuration: %s", s->st.refusal);
+        return 2;
+    }
+    if (!s->st.config_acked) {
+        snprintf(err, err_len, "the firmware did not answer the configuration within 2 s");
+        return 1;
+    }
+    char path[128];
+    int slave = -1;
+    const int fd = open_pty(path, sizeof path, &slave, err, err_len);
+    if (fd < 0) {
+        return 1;
+    }
+    if (s->opt.pty_link != NULL) {
+        struct stat st;
+        if (lstat(s->opt.pty_link, &st) == 0) {
+            if (!S_ISLNK(st.st_mode)) {
+                snprintf(err, err_len, "--pty-link: '%s' exists and is not a symlink; remove it or pick another path",
+                         s->opt.pty_link);
+                return 2;
+            }
+            unlink(s->opt.pty_link);
+        }
+        if (symlink(path, s->opt.pty_link) != 0) {
+            snprintf(err, err_len, "--pty-link: cannot create '%s': %s", s->opt.pty_link, strerror(errno));
+            return 2;
+        }
+    }
+    printf("PTY %s\n", path);
+    fflush(stdout);
+    const uint64_t t0 = mono_ns();
+    const uint64_t run_ns = s->opt.seconds > 0.0 ? (uint64_t)(s->opt.seconds * 1e9) : UINT64_MAX;
+    while (!g_sim_stop && mono_ns() - t0 < run_ns) {
+        rt_iteration(fd, &blocked);
+    }
+    if (s->opt.pty_link != NULL) {
+        unlink(s->opt.pty_link);
+    }
+    close(fd);
+    close(slave);
+    return 0;
+}

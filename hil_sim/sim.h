@@ -1,0 +1,188 @@
+/*
+ * The firmware-in-the-loop simulator: the native board port (board.h) on top of a
+ * simulated world (encoder buses, CAN mailboxes, host link) with its own clock, and the
+ * two run loops (virtual time, real time on a pty). Used by main.c (airexo-sim) and by
+ * the C tests in tests/sim/, which drive a run and read the statistics below.
+ *
+ * One simulator per process: board.h is a set of free functions, so the state is global.
+ */
+#ifndef HIL_SIM_SIM_H
+#define HIL_SIM_SIM_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+
+#include "airexo_proto.h"
+#include "ax_config.h"
+#include "encoder_sim.h"
+#include "faults.h"
+#include "motion.h"
+#include "protocol.h"
+
+#define SIM_SNAPSHOTS 256u
+#define SIM_HOST_BUF 4096u
+#define SIM_UART_FIFO 64u
+#define SIM_RX_FIFO 256u
+
+struct sim_options {
+    bool realtime;
+    unsigned n_buses;
+    uint32_t baud;
+    uint32_t silence_us; /* 0: default (device default, or 3.5 chars if longer) */
+    uint32_t timeout_us; /* 0: default */
+    uint32_t latency_us;
+    uint32_t loop_us;
+    uint64_t seed;
+    const char *faults;
+    const char *report;
+    int64_t clock_offset_us;
+    double drift_ppm;
+    uint8_t profile;
+    uint32_t rate_hz;
+    double seconds; /* realtime: run time; virtual: limit on virtual time (0 = default) */
+    uint64_t samples;
+    const char *capture;
+    const char *can_log;
+    const char *truth;
+    bool json;
+    const char *pty_link;
+};
+
+void sim_default_options(struct sim_options *o);
+
+/* Per-UART model of the board's side of a bus. */
+struct sim_uart {
+    bool open;
+    bool driver;
+    uint32_t baud;
+    uint64_t char_ns;
+    uint8_t tx[SIM_UART_FIFO];
+    uint64_t tx_end[SIM_UART_FIFO]; /* when each queued byte's stop bit ends */
+    unsigned tx_head, tx_count;
+    uint64_t tx_last_end;
+    uint8_t rx[SIM_RX_FIFO];
+    unsigned rx_head, rx_count;
+    /* board-side faults of the firmware's use of the bus (all 0 when it behaves) */
+    uint32_t rx_overrun;      /* reply bytes lost: receive FIFO full */
+    uint32_t rx_while_driving; /* reply bytes lost: the driver was still on */
+    uint32_t tx_no_driver;    /* request bytes lost: written with the driver off */
+    uint32_t baud_mismatch;   /* bytes lost: UART and bus baud differ by > 2 % */
+};
+
+struct sim_stats {
+    bool config_acked;       /* the firmware accepted the sim's configuration */
+    bool config_refused;
+    char refusal[AX_ERROR_TEXT_MAX + 1];
+    uint64_t samples;        /* SAMPLE frames counted (after the configuration's ACK) */
+    uint64_t samples_total;  /* every SAMPLE frame the core wrote */
+    uint32_t first_seq, last_seq;
+    uint64_t seq_gaps;       /* samples missing between consecutive counted seqs */
+    uint64_t t_first_ns, t_last_ns;
+    uint64_t by_status[AX_ST_COUNT][AX_NUM_ENCODERS]; /* from counted samples */
+    uint64_t ok_readings;
+    uint64_t ok_mismatch;    /* OK reading more than one count from the truth of its capture */
+    uint64_t ok_unmatched;   /* OK reading whose claimed capture time matches no request */
+    uint64_t ok_stuck;       /* OK reading of a frozen value that differs from the truth */
+    uint64_t ok_corrupted;   /* OK reading from a reply a bit error hit: must stay 0 */
+    uint64_t max_age_err_ns; /* worst |claimed capture - actual end of request| */
+    uint64_t frames[256];    /* device frames by type */
+    uint64_t bad_frames;     /* device output that does not decode: must stay 0 */
+    uint64_t errors;         /* AX_MSG_ERROR frames */
+    struct ax_error last_error;
+    bool have_health;
+    struct ax_health health;
+    uint64_t polls;
+    uint64_t can_frames;
+    uint64_t can_refused;
+    uint64_t host_tx_dropped_bytes; /* realtime: never >0, the core checks the space */
+    uint32_t watchdog_kicks;
+    uint64_t max_kick_gap_ns;
+};
+
+struct sim_snapshot {
+    uint32_t seq;
+    fault_counts injected;
+};
+
+struct sim {
+    struct sim_options opt;
+    struct ax_config cfg; /* the layout the world is built from */
+    uint64_t now_ns;
+    uint64_t start_ns;
+    struct motion motion;
+    struct faults faults;
+    struct encsim_bus bus[AX_MAX_BUSES];
+    struct sim_uart uart[AX_MAX_BUSES];
+    /* host link: commands to the core, output from the core */
+    uint8_t host_rx[SIM_HOST_BUF];
+    unsigned host_rx_head, host_rx_count;
+    uint8_t host_tx[SIM_HOST_BUF];
+    unsigned host_tx_head, host_tx_count;
+    uint8_t out_acc[AX_MAX_WIRE + 8u];
+    size_t out_len;
+    bool out_overflow;
+    uint8_t in_acc[AX_MAX_WIRE + 8u];
+    size_t in_len;
+    bool in_overflow;
+    /* SET_CONFIG payloads the core has read and not yet answered */
+    uint8_t pending_cfg[4][AX_CFG_MAX_LEN];
+    size_t pending_len[4];
+    bool pending_internal[4];
+    unsigned pending_n;
+    /* CAN: three transmit mailboxes */
+    uint64_t can_free_at[3];
+    uint64_t can_line_free;
+    FILE *capture;
+    FILE *can_log;
+    FILE *truth;
+    bool capturing;
+    uint64_t last_kick_ns;
+    int led; /* last enum board_led_pattern set by the core, -1 before any */
+    struct sim_snapshot snap[SIM_SNAPSHOTS];
+    uint64_t snap_n;
+    struct sim_stats st;
+    /* test hook: called for every decoded device frame */
+    void (*on_frame)(void *ctx, const struct ax_frame *f);
+    void *on_frame_ctx;
+};
+
+extern struct sim g_sim;
+
+/* Checks options, builds the world and the firmware's configuration, runs device_init and
+ * queues the configuration as a host would. On error writes one line to err, returns false. */
+bool sim_setup(const struct sim_options *o, char *err, size_t err_len);
+
+/* Virtual time: runs until opt.samples samples are counted or the virtual time limit.
+ * Returns 0, or 1 if the limit was hit first (err says so). */
+int sim_run_virtual(char *err, size_t err_len);
+
+/* Real time on a pty; returns the exit code. */
+int sim_run_realtime(char *err, size_t err_len);
+
+/* Set by SIGTERM / SIGINT: both run loops stop at the next iteration. */
+#include <signal.h>
+extern volatile sig_atomic_t g_sim_stop;
+
+/* Plays the world's line events up to g_sim.now_ns; the next one's time (UINT64_MAX: none). */
+void sim_world_advance_now(void);
+uint64_t sim_world_next_event(void);
+
+/* One iteration of the virtual loop (advance world, poll, move the clock). */
+void sim_virtual_step(void);
+
+/* Queues a host command frame to the core (as if the host had sent it). */
+bool sim_host_send(uint8_t type, const uint8_t *payload, size_t len);
+
+/* Sweep-rate bound of the current layout: per bus, sum over its encoders of the request and
+ * reply wire time, the turnaround and the silence; the bound is 1 / the slowest bus. */
+double sim_bus_period_s(unsigned bus);
+double sim_bound_hz(void);
+double sim_sweep_hz(void); /* achieved, first counted sweep excluded */
+
+void sim_write_json(FILE *out);
+bool sim_write_report(const char *path);
+void sim_close_files(void);
+
+#endif

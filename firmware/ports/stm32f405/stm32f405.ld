@@ -1,0 +1,57 @@
+/* STM32F405xG: 1 MiB flash, 128 KiB SRAM1+SRAM2 (the 64 KiB CCM is unused).
+ * Budgets from issue 4: image <= 32 KiB flash, <= 16 KiB RAM including the stack. */
+ENTRY(Reset_Handler)
+
+MEMORY
+{
+  FLASH (rx)  : ORIGIN = 0x08000000, LENGTH = 1024K
+  RAM   (rwx) : ORIGIN = 0x20000000, LENGTH = 128K
+}
+
+STACK_SIZE = DEFINED(STACK_SIZE) ? STACK_SIZE : 4K;
+FLASH_BUDGET = 32K;
+RAM_BUDGET = 16K;
+
+SECTIONS
+{
+  .isr_vector : { KEEP(*(.isr_vector)) } > FLASH
+
+  /* The stack takes the bottom of RAM: an overflow runs off the start of SRAM into
+   * reserved space and faults, instead of silently overwriting .data/.bss. */
+  .stack (NOLOAD) : ALIGN(8)
+  {
+    . += STACK_SIZE;
+    _estack = .;
+  } > RAM
+
+  .text :
+  {
+    *(.text .text.*)
+    *(.rodata .rodata.*)
+    . = ALIGN(4);
+  } > FLASH
+
+  .ARM.exidx : { *(.ARM.exidx* .gnu.linkonce.armexidx.*) } > FLASH
+
+  _sidata = LOADADDR(.data);
+  .data : ALIGN(4)
+  {
+    _sdata = .;
+    *(.data .data.*)
+    . = ALIGN(4);
+    _edata = .;
+  } > RAM AT > FLASH
+
+  .bss (NOLOAD) : ALIGN(4)
+  {
+    _sbss = .;
+    *(.bss .bss.* COMMON)
+    . = ALIGN(4);
+    _ebss = .;
+  } > RAM AT > RAM /* no load address in flash: nothing for a loader to write */
+
+  ASSERT(LOADADDR(.data) + SIZEOF(.data) - ORIGIN(FLASH) <= FLASH_BUDGET, "flash image exceeds 32 KiB")
+  ASSERT(_ebss - ORIGIN(RAM) <= RAM_BUDGET, "RAM (data + bss + stack) exceeds 16 KiB")
+
+  /DISCARD/ : { *(.ARM.attributes.dummy) }
+}

@@ -136,7 +136,9 @@ enum ax_cfg_field {
  *           host_rx_bad u32 (host frames rejected: CRC, COBS, length), can_dropped u32
  *   off  24 by_status[9] u32   attempts per enum ax_status, over all slots (STALE/DISABLED: samples)
  *   off  60 faults[16]   u32   failed attempts per slot (TIMEOUT..TRUNCATED)
- *   off 124 reserved, zero, to 152 */
+ *   off 124 ctrl_dropped u32 (replies - ACK, ERROR, PONG, INFO, HEALTH - lost because the
+ *           host link stayed full; added in place of reserved bytes, zero before)
+ *   off 128 reserved, zero, to 152 */
 #define AX_HEALTH_LEN 152u
 
 /* ---- AX_MSG_ERROR payload: code u8, detail u8, arg u16, text char[0..64] (no NUL) ---- */

@@ -133,6 +133,7 @@ static void fill_health(struct ax_health *h, uint32_t now)
     for (unsigned i = 0; i < AX_NUM_ENCODERS; i++) {
         h->faults[i] = dev.faults_base[i] + dev.buses.faults[i];
     }
+    h->ctrl_dropped = dev.ctrl_dropped;
 }
 
 static void queue_health(uint32_t now)
@@ -141,8 +142,6 @@ static void queue_health(uint32_t now)
     uint8_t p[AX_HEALTH_LEN];
     fill_health(&h, now);
     ax_health_encode(&h, p);
-    /* reserved area: replies lost because the host link stayed full (additive, see docs) */
-    ax_put_u32(&p[124], dev.ctrl_dropped);
     queue_msg(AX_MSG_HEALTH, p, AX_HEALTH_LEN);
 }
 

@@ -273,6 +273,7 @@ size_t ax_health_encode(const struct ax_health *h, uint8_t *out)
     for (unsigned i = 0; i < AX_NUM_ENCODERS; i++) {
         ax_put_u32(&out[60 + 4 * i], h->faults[i]);
     }
+    ax_put_u32(&out[124], h->ctrl_dropped);
     return AX_HEALTH_LEN;
 }
 
@@ -293,6 +294,7 @@ bool ax_health_decode(const uint8_t *p, size_t len, struct ax_health *h)
     for (unsigned i = 0; i < AX_NUM_ENCODERS; i++) {
         h->faults[i] = ax_get_u32(&p[60 + 4 * i]);
     }
+    h->ctrl_dropped = ax_get_u32(&p[124]);
     return true;
 }
 

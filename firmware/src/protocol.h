@@ -71,6 +71,7 @@ struct ax_health {
     uint32_t t_us, sweeps, samples_sent, samples_dropped, host_rx_bad, can_dropped;
     uint32_t by_status[AX_ST_COUNT];
     uint32_t faults[AX_NUM_ENCODERS];
+    uint32_t ctrl_dropped;
 };
 
 struct ax_device_info {

@@ -304,3 +304,16 @@ const struct encsim_capture *encsim_find_capture(const struct encsim_bus *bus, u
     }
     return best;
 }
+
+const struct encsim_capture *encsim_latest_capture_before(const struct encsim_bus *bus, unsigned slot, uint64_t t_ns)
+{
+    const unsigned n = bus->history_n[slot] < ENCSIM_HISTORY ? bus->history_n[slot] : ENCSIM_HISTORY;
+    const struct encsim_capture *best = NULL;
+    for (unsigned i = 0; i < n; i++) {
+        const struct encsim_capture *c = &bus->history[slot][i];
+        if (c->t_ns <= t_ns && (best == NULL || c->t_ns > best->t_ns)) {
+            best = c;
+        }
+    }
+    return best;
+}

@@ -107,6 +107,9 @@ bool encsim_take_reply(struct encsim_bus *bus, uint64_t now_ns, uint8_t *byte, u
 /* The capture of slot whose instant is closest to t_ns (NULL if the slot has none). */
 const struct encsim_capture *encsim_find_capture(const struct encsim_bus *bus, unsigned slot, uint64_t t_ns);
 
+/* The newest capture of slot at or before t_ns (NULL if none). */
+const struct encsim_capture *encsim_latest_capture_before(const struct encsim_bus *bus, unsigned slot, uint64_t t_ns);
+
 /* Wire time of one transaction for a profile: (8 + reply length) characters, in ns. */
 uint64_t encsim_txn_ns(uint32_t baud, uint8_t profile);
 

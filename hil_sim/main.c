@@ -97,6 +97,19 @@ int main(int argc, char **argv)
             fprintf(stderr, "airexo-sim: unexpected argument '%s'; options start with --, see --help\n", a);
             return 2;
         }
+        static const char *const k_valued[] = {
+            "--pty-link", "--buses", "--baud", "--silence-us", "--timeout-us", "--latency-us", "--loop-us",
+            "--seed", "--faults", "--report", "--clock-offset-us", "--drift-ppm", "--profile", "--rate",
+            "--seconds", "--samples", "--capture", "--can-log", "--truth",
+        };
+        bool known = false;
+        for (size_t j = 0; j < sizeof k_valued / sizeof k_valued[0]; j++) {
+            known = known || strcmp(a, k_valued[j]) == 0;
+        }
+        if (!known) {
+            fprintf(stderr, "airexo-sim: unknown option %s, see --help\n", a);
+            return 2;
+        }
         if (v == NULL) {
             if (i + 1 >= argc) {
                 fprintf(stderr, "airexo-sim: %s needs a value, see --help\n", a);

@@ -413,12 +413,16 @@ static void on_sample(const struct ax_sample *smp)
         }
         const uint32_t claimed_mcu = smp->t_us - smp->age_us[k];
         const uint64_t claimed_ns = ns_before_now(mcu_now - claimed_mcu);
-        const struct encsim_capture *cap = encsim_find_capture(&s->bus[g_slot_bus[k]], k, claimed_ns);
+        const bool saturated = smp->age_us[k] == AX_AGE_SATURATED;
+        const struct encsim_capture *cap = saturated
+                                               ? encsim_latest_capture_before(&s->bus[g_slot_bus[k]], k, claimed_ns + tol)
+                                               : encsim_find_capture(&s->bus[g_slot_bus[k]], k, claimed_ns);
         uint64_t err = UINT64_MAX;
         if (cap != NULL) {
             err = cap->t_ns > claimed_ns ? cap->t_ns - claimed_ns : claimed_ns - cap->t_ns;
         }
-        const bool matched = err <= tol;
+        /* A saturated age only says "65.535 ms or older": take the newest capture that old. */
+        const bool matched = cap != NULL && (saturated || err <= tol);
         truth[k] = matched ? cap->truth : motion_counts(&s->motion, k, claimed_ns);
         if (status != AX_ST_OK) {
             continue;
@@ -428,7 +432,9 @@ static void on_sample(const struct ax_sample *smp)
             st->ok_unmatched++;
             continue;
         }
-        if (err > st->max_age_err_ns) {
+        if (saturated) {
+            st->ok_age_saturated++;
+        } else if (err > st->max_age_err_ns) {
             st->max_age_err_ns = err;
         }
         if (cap->corrupted) {
@@ -767,12 +773,13 @@ void sim_write_json(FILE *out)
     }
     fprintf(out,
             "},\n \"ok_readings\": %llu, \"ok_mismatch\": %llu, \"ok_unmatched\": %llu, \"ok_stuck\": %llu, "
-            "\"ok_corrupted\": %llu, \"max_age_err_us\": %.3f, \"seq_gaps\": %llu, \"bad_frames\": %llu, "
+            "\"ok_corrupted\": %llu, \"ok_age_saturated\": %llu, \"max_age_err_us\": %.3f, \"seq_gaps\": %llu, \"bad_frames\": %llu, "
             "\"errors\": %llu, \"can_frames\": %llu, \"can_refused\": %llu, \"polls\": %llu, "
             "\"max_watchdog_gap_us\": %.1f}\n",
             (unsigned long long)st->ok_readings, (unsigned long long)st->ok_mismatch,
             (unsigned long long)st->ok_unmatched, (unsigned long long)st->ok_stuck,
-            (unsigned long long)st->ok_corrupted, (double)st->max_age_err_ns * 1e-3,
+            (unsigned long long)st->ok_corrupted, (unsigned long long)st->ok_age_saturated,
+            (double)st->max_age_err_ns * 1e-3,
             (unsigned long long)st->seq_gaps, (unsigned long long)st->bad_frames, (unsigned long long)st->errors,
             (unsigned long long)st->can_frames, (unsigned long long)st->can_refused, (unsigned long long)st->polls,
             (double)st->max_kick_gap_ns * 1e-3);

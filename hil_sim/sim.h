@@ -86,6 +86,7 @@ struct sim_stats {
     uint64_t ok_unmatched;   /* OK reading whose claimed capture time matches no request */
     uint64_t ok_stuck;       /* OK reading of a frozen value that differs from the truth */
     uint64_t ok_corrupted;   /* OK reading from a reply a bit error hit: must stay 0 */
+    uint64_t ok_age_saturated; /* OK reading with age_us 65535: capture time unknown to a host */
     uint64_t max_age_err_ns; /* worst |claimed capture - actual end of request| */
     uint64_t frames[256];    /* device frames by type */
     uint64_t bad_frames;     /* device output that does not decode: must stay 0 */

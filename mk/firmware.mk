@@ -14,3 +14,12 @@ firmware-flash: firmware-arm
 	$(MAKE) -C firmware BOARD=generic BUILD_DIR=$(abspath $(BUILD))/stm32f405-generic flash
 
 TEST_PREREQS += firmware-arm
+
+# The QEMU bridge, built on its own (hil_sim/qemu/CMakeLists.txt builds the core and the
+# sim world it needs) so it does not depend on hil_sim/CMakeLists.txt listing it.
+.PHONY: qemu-bridge
+qemu-bridge:
+	cmake -S hil_sim/qemu -B $(BUILD)/qemu-bridge -G Ninja >/dev/null
+	cmake --build $(BUILD)/qemu-bridge
+
+TEST_PREREQS += qemu-bridge

@@ -1,0 +1,147 @@
+"""Firmware-in-the-loop on the ARM image (issue 4, item 4).
+
+The unmodified ELF runs in qemu-system-arm -M netduinoplus2; airexo-qemu-bridge puts the
+hil_sim encoder world on its buses and its host link on a pty; `airexo-host stream --port`
+decodes it. Checked: the device answers as the STM32F405 build, every fresh (OK) angle is
+within one encoder count of the simulated motion at the capture it came from, and injected
+faults show up in the readings' status and the device's counters at the injected rate.
+"""
+
+from __future__ import annotations
+
+import bisect
+import csv
+import json
+import os
+import shutil
+import subprocess
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+BUILD = ROOT / "build"
+ELF = BUILD / "stm32f405-generic" / "airexo.elf"
+BRIDGES = [BUILD / "qemu-bridge" / "airexo-qemu-bridge", BUILD / "hil_sim" / "qemu" / "airexo-qemu-bridge"]
+HOST = [sys.executable, "-m", "airexo_host.cli"]
+
+SEED = 7
+FAULTS = "bad_crc@3=0.3,exception@12=0.3"
+ST_OK, ST_BAD_CRC, ST_EXCEPTION = 0, 3, 5
+
+pytestmark = pytest.mark.skipif(
+    shutil.which("qemu-system-arm") is None or shutil.which("arm-none-eabi-gcc") is None,
+    reason="needs qemu-system-arm and arm-none-eabi-gcc (Debian packages; `make deps` installs them)",
+)
+
+
+def _build() -> Path:
+    if not ELF.exists():
+        subprocess.run(["make", "-C", str(ROOT / "firmware"), f"BUILD_DIR={ELF.parent}"], check=True)
+    for b in BRIDGES:
+        if b.exists():
+            return b
+    subprocess.run(["cmake", "-S", str(ROOT / "hil_sim/qemu"), "-B", str(BRIDGES[0].parent)], check=True,
+                   stdout=subprocess.DEVNULL)
+    subprocess.run(["cmake", "--build", str(BRIDGES[0].parent)], check=True)
+    return BRIDGES[0]
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    bridge = _build()
+    tmp = tmp_path_factory.mktemp("qemu")
+    pty, caps, report = tmp / "pty", tmp / "captures.csv", tmp / "report.json"
+    proc = subprocess.Popen(
+        [str(bridge), "--elf", str(ELF), "--seconds", "9", "--seed", str(SEED), "--faults", FAULTS,
+         "--pty-link", str(pty), "--captures", str(caps), "--report", str(report)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    try:
+        line = proc.stdout.readline() if proc.stdout else ""
+        err = "" if line.startswith("pty: ") or proc.stderr is None else proc.stderr.read()
+        assert line.startswith("pty: "), f"bridge did not start: {line!r} {err}"
+        host = subprocess.run(
+            [*HOST, "stream", "--port", str(pty), "--seconds", "5", "--json", "--summary-json"],
+            capture_output=True, text=True, timeout=60, cwd=ROOT, env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        )
+    finally:
+        proc.terminate()
+        proc.wait(timeout=20)
+    lines = [json.loads(x) for x in host.stdout.splitlines() if x.startswith("{")]
+    assert lines, f"airexo-host printed nothing: {host.stderr}"
+    captures: dict[int, list[tuple[int, int, int, int]]] = defaultdict(list)
+    with open(caps, newline="") as f:
+        for r in csv.DictReader(f):
+            row = (int(r["t_ns"]), int(r["truth"]), int(r["sent"]), int(r["fault"]))
+            captures[int(r["slot"])].append(row)
+    return {
+        "samples": [x for x in lines if "seq" in x],
+        "summary": lines[-1],
+        "captures": captures,
+        "report": json.loads(report.read_text()),
+        "stderr": host.stderr,
+    }
+
+
+def _circ(a: int, b: int) -> int:
+    d = abs(a - b) % 4096
+    return min(d, 4096 - d)
+
+
+def test_device_answers_as_the_stm32f405_image(run: dict) -> None:
+    s = run["summary"]
+    assert "on stm32f405" in s["device"], s["device"]
+    assert "2 buses @ 115200,115200 baud, 16 encoders" in s["device"]
+    assert s["crc_errors"] == 0 and s["dropped"] == 0
+    assert len(run["samples"]) >= 20, f"only {len(run['samples'])} samples in 5 s"
+    assert run["report"]["armed"], "the bridge never saw the firmware's first frame"
+
+
+def test_fresh_angles_follow_the_motion_within_one_count(run: dict) -> None:
+    caps = run["captures"]
+    times = {k: [c[0] for c in v] for k, v in caps.items()}
+    readings = []  # (slot, counts, claimed capture time on the MCU clock in ns)
+    for smp in run["samples"]:
+        for k in range(16):
+            if smp["status"][k] == ST_OK and smp["age_us"][k] < 65535:
+                readings.append((k, smp["raw"][k] >> 4, (smp["t_mcu_us"] - smp["age_us"][k]) * 1000))
+    assert len(readings) > 200, "too few fresh readings to judge"
+    # MCU and bridge clocks differ by a constant (QEMU's clock started earlier): the offset
+    # that lines most readings up with a capture of the same value, to the millisecond.
+    votes: dict[int, int] = defaultdict(int)
+    for k, v, t in readings[:400]:
+        for tc, _truth, sent, _f in caps[k]:
+            if sent == v:
+                votes[round((tc - t) / 1e6)] += 1
+    offset_ns = max(votes, key=votes.__getitem__) * 1_000_000
+    bad = []
+    for k, v, t in readings:
+        i = bisect.bisect_left(times[k], t + offset_ns)
+        near = [caps[k][j] for j in (i - 1, i) if 0 <= j < len(caps[k])]
+        c = min(near, key=lambda c: abs(c[0] - t - offset_ns))
+        if abs(c[0] - t - offset_ns) > 10_000_000 or _circ(v, c[1]) > 1:
+            bad.append((k, v, c))
+    assert not bad, f"{len(bad)} of {len(readings)} fresh readings off the motion, e.g. {bad[:3]}"
+
+
+def test_injected_faults_show_in_status_and_counters(run: dict) -> None:
+    attempts = defaultdict(lambda: defaultdict(int))
+    for smp in run["samples"]:
+        for k in range(16):
+            attempts[k][smp["status"][k]] += 1
+    # Exceptions only come from the injector: exactly where they were injected.
+    assert all(attempts[k][ST_EXCEPTION] == 0 for k in range(16) if k != 12)
+    n12 = sum(attempts[12].values())
+    assert 0.15 <= attempts[12][ST_EXCEPTION] / n12 <= 0.45, dict(attempts[12])
+    n3 = sum(attempts[3].values())
+    assert 0.15 <= attempts[3][ST_BAD_CRC] / n3 <= 0.45, dict(attempts[3])
+    inj = run["report"]["injected"]
+    assert inj["exception"][12] > 0 and inj["bad_crc"][3] > 0
+    assert sum(inj["exception"]) == inj["exception"][12] and sum(inj["bad_crc"]) == inj["bad_crc"][3]
+    health = run["summary"]["device_health"]
+    assert health["by_status"]["EXCEPTION"] >= 1 and health["by_status"]["BAD_CRC"] >= 1
+    others = [health["faults"][k] for k in range(16) if k not in (3, 12)]
+    assert health["faults"][12] > max(others) and health["faults"][3] > max(others), health["faults"]

@@ -126,6 +126,7 @@ static void process_frame(struct encsim_bus *bus, uint64_t t_end, uint64_t t_det
         /* The request this slot was meant to get was flipped on the line. */
         faults_count(f, FAULT_BIT_ERROR_REQUEST, (unsigned)clean_slot);
         faults_count(f, FAULT_BIT_ERROR, (unsigned)clean_slot);
+        faults_count(f, FAULT_DETECTABLE, (unsigned)clean_slot);
     }
     const uint8_t *q = bus->req;
     if (bus->req_overflow || len < 4u || mb_crc16(q, len - 2u) != (uint16_t)(q[len - 2u] | (q[len - 1u] << 8))) {
@@ -197,6 +198,9 @@ static void process_frame(struct encsim_bus *bus, uint64_t t_end, uint64_t t_det
     }
     if (fault != FAULT_NONE) {
         faults_count(f, fault, s->slot);
+        if (fault != FAULT_STUCK) {
+            faults_count(f, FAULT_DETECTABLE, s->slot);
+        }
     }
     record_capture(bus, s->slot, t_end, truth, (uint16_t)(value & 0x0FFFu), fault);
     bus->reply_len = rlen;
@@ -281,7 +285,11 @@ bool encsim_take_reply(struct encsim_bus *bus, uint64_t now_ns, uint8_t *byte, u
         bus->reply_corrupted = true;
         faults_count(bus->faults, FAULT_BIT_ERROR_REPLY, slot);
         faults_count(bus->faults, FAULT_BIT_ERROR, slot);
-        bus->history[slot][(bus->history_n[slot] - 1u) % ENCSIM_HISTORY].corrupted = true;
+        struct encsim_capture *c = &bus->history[slot][(bus->history_n[slot] - 1u) % ENCSIM_HISTORY];
+        c->corrupted = true;
+        if (c->fault == FAULT_NONE || c->fault == FAULT_STUCK) {
+            faults_count(bus->faults, FAULT_DETECTABLE, slot); /* not already counted */
+        }
     }
     bus->last_activity_ns = t;
     *byte = got;

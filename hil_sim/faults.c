@@ -8,7 +8,7 @@
 
 static const char *const k_names[FAULT_COUNTERS] = {
     "no_reply", "bad_crc", "wrong_id", "truncated", "exception", "stuck", "bit_error",
-    "bit_error_request", "bit_error_reply",
+    "bit_error_request", "bit_error_reply", "detectable",
 };
 
 const char *fault_name(int kind)

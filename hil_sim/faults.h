@@ -12,6 +12,10 @@
  * once per corrupted transaction: as bit_error_request when it flipped a request (the
  * slave then stays silent: the master sees a timeout) or bit_error_reply when it flipped
  * a reply; bit_error is their sum.
+ * "detectable" counts transactions, not injections: those with at least one injection a
+ * correct master must report non-OK (everything but a clean stuck reply). A transaction can
+ * carry two injections (a bad_crc reply that a bit error also hits), so the exact identity
+ * for a host is: non-OK readings of a slot == its detectable count.
  */
 #ifndef HIL_SIM_FAULTS_H
 #define HIL_SIM_FAULTS_H
@@ -34,6 +38,7 @@ enum fault_kind {
     FAULT_BIT_ERROR, /* last kind a spec may name */
     FAULT_BIT_ERROR_REQUEST,
     FAULT_BIT_ERROR_REPLY,
+    FAULT_DETECTABLE, /* transactions hit by anything a correct master must flag (not stuck alone) */
     FAULT_COUNTERS
 };
 #define FAULT_SPEC_KINDS (FAULT_BIT_ERROR + 1)

@@ -641,14 +641,17 @@ void sim_virtual_step(void)
     world_advance(s->now_ns);
     const uint32_t hint = device_poll();
     s->st.polls++;
-    uint64_t next = s->now_ns + (uint64_t)s->opt.loop_us * 1000u;
+    const uint64_t loop = (uint64_t)s->opt.loop_us * 1000u;
+    uint64_t next = s->now_ns + loop;
     if (hint > 0u) {
-        /* Idle: skip to the core's own deadline or the next line event, whichever is first. */
+        /* Idle: skip to the core's own deadline or the next line event, whichever is first,
+         * rounded up to the main loop's grid: a pass that notices an event starts a whole
+         * number of passes after the previous one, as on the MCU (reaction lag < loop). */
         const uint64_t cand = s->now_ns + (uint64_t)hint * 1000u;
         const uint64_t ev = world_next_event();
         const uint64_t target = cand < ev ? cand : ev;
         if (target > next) {
-            next = target;
+            next = s->now_ns + (target - s->now_ns + loop - 1u) / loop * loop;
         }
     }
     s->now_ns = next;

@@ -45,7 +45,7 @@ class ClockMap:
     mostly noise.
     """
 
-    def __init__(self, window: int = 64, keep: float = 0.5, min_span_s: float = 1.0) -> None:
+    def __init__(self, window: int = 64, keep: float = 0.5, min_span_s: float = 0.3) -> None:
         self.window = window
         self.keep = keep
         self.min_span_s = min_span_s

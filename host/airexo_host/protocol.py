@@ -390,7 +390,7 @@ class DeviceInfo:
         )
 
 
-_HEALTH = struct.Struct("<6I9I16I")
+_HEALTH = struct.Struct("<6I9I16II")
 
 
 @dataclass(slots=True, frozen=True)
@@ -403,6 +403,7 @@ class Health:
     can_dropped: int
     by_status: tuple[int, ...]  # 9 counters, per Status
     faults: tuple[int, ...]  # 16 counters, per slot
+    ctrl_dropped: int = 0  # replies lost to a full host link (off 124, reserved zero before)
     type: ClassVar[MsgType] = MsgType.MSG_HEALTH
 
     def payload(self) -> bytes:
@@ -415,13 +416,14 @@ class Health:
             self.can_dropped,
             *self.by_status,
             *self.faults,
+            self.ctrl_dropped,
         )
         return body.ljust(HEALTH_LEN, b"\x00")
 
     @classmethod
     def parse(cls, p: bytes) -> Health:
         v = _HEALTH.unpack_from(p, 0)
-        return cls(*v[:6], tuple(v[6:15]), tuple(v[15:31]))
+        return cls(*v[:6], tuple(v[6:15]), tuple(v[15:31]), v[31])
 
 
 _ERROR = struct.Struct("<BBH")

@@ -89,6 +89,8 @@ class StreamReader:
 
     BURST_PINGS = 8  # quick pings at start so the clock map is usable within ~0.1 s
     BURST_GAP_S = 0.01
+    WARMUP_PINGS = 30  # then every 0.1 s for ~2 s: the drift is known before 1 Hz pings take over
+    WARMUP_GAP_S = 0.1
     PING_PERIOD_S = 1.0
     PING_TIMEOUT_S = 0.5
 
@@ -180,7 +182,12 @@ class StreamReader:
         self._pings[self._token] = t0
         self.send(P.Command(P.MsgType.CMD_PING, token=self._token))
         self._pings_sent += 1
-        gap = self.BURST_GAP_S if self._pings_sent < self.BURST_PINGS else self.PING_PERIOD_S
+        if self._pings_sent < self.BURST_PINGS:
+            gap = self.BURST_GAP_S
+        elif self._pings_sent < self.WARMUP_PINGS:
+            gap = self.WARMUP_GAP_S
+        else:
+            gap = self.PING_PERIOD_S
         self._next_ping = t0 + gap
         # Forget pings whose pong never came (lost frame) so the table stays small.
         for tok in [k for k, t in self._pings.items() if t0 - t > self.PING_TIMEOUT_S]:
@@ -224,11 +231,15 @@ class StreamReader:
     def connect(self, timeout: float = 2.0, start: bool = True) -> None:
         """Ask for device info, start streaming, begin time sync; NoDeviceError if nothing answers in time."""
         deadline = time.monotonic() + timeout
-        if self.t.writable:
-            self.send(P.Command(P.MsgType.CMD_GET_INFO))
-            if start:
-                self.start()
+        ask_at = time.monotonic()
+        if self.t.writable and start:
+            self.start()
         while time.monotonic() < deadline:
+            if self.t.writable and self.info is None and time.monotonic() >= ask_at:
+                # Asked again: the first reply may be the first frame on a quiet link, and a receiver
+                # drops everything before its first delimiter.
+                self.send(P.Command(P.MsgType.CMD_GET_INFO))
+                ask_at = time.monotonic() + 0.25
             self._pending.extend(self._poll_once(min(0.05, max(0.0, deadline - time.monotonic()))))
             if self.info is not None or (not self.t.writable and self.frames > 0):
                 break
@@ -384,6 +395,7 @@ def _health_dict(h: P.Health) -> dict[str, object]:
         "samples_dropped": h.samples_dropped,
         "host_rx_bad": h.host_rx_bad,
         "can_dropped": h.can_dropped,
+        "ctrl_dropped": h.ctrl_dropped,
         "by_status": dict(zip(P.STATUS_NAMES, h.by_status, strict=True)),
         "faults": list(h.faults),
     }

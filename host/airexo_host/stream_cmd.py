@@ -200,7 +200,11 @@ def run(args: argparse.Namespace) -> int:
                                 "seq": s.seq,
                                 "t_mcu_us": s.t_mcu_us,
                                 "t_host": None if math.isnan(s.t_host) else round(s.t_host, 6),
-                                "deg": [round(float(d), 4) for d in s.degrees],
+                                # Only fresh, checked readings get an angle; the rest are null.
+                                "deg": [
+                                    round(float(d), 4) if ok else None
+                                    for d, ok in zip(s.degrees, s.valid, strict=True)
+                                ],
                                 "raw": s.raw.tolist(),
                                 "age_us": s.age_us.tolist(),
                                 "status": s.status.tolist(),

@@ -1,0 +1,83 @@
+"""ClockMap: MCU microseconds -> host seconds from NTP-style exchanges, with drift and outliers."""
+
+from __future__ import annotations
+
+import math
+import random
+
+import pytest
+from airexo_host.clock import ClockMap, Exchange
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+HOST0 = 5000.0  # host monotonic seconds at the start
+
+
+def exchanges(offset_us: float, ppm: float, n: int, period: float, rng: random.Random, outliers: float = 0.0):
+    """MCU clock = (host_us + offset) * (1 + ppm); one-way delays 50..150 us, some pongs held up 5..50 ms."""
+    out = []
+    for i in range(n):
+        t0 = HOST0 + i * period
+        up = rng.uniform(50e-6, 150e-6)
+        down = rng.uniform(50e-6, 150e-6)
+        if rng.random() < outliers:
+            down += rng.uniform(5e-3, 50e-3)
+        t_rx_host = t0 + up
+        turn = rng.uniform(5e-6, 30e-6)
+
+        def mcu(h: float) -> int:
+            return round((h * 1e6 + offset_us) * (1 + ppm * 1e-6))
+
+        out.append(Exchange(t0, mcu(t_rx_host), mcu(t_rx_host + turn), t_rx_host + turn + down))
+    return out, lambda h: (h * 1e6 + offset_us) * (1 + ppm * 1e-6)
+
+
+def worst_error_us(cm: ClockMap, mcu, hosts) -> float:
+    return max(abs(cm.to_host(mcu(h)) - h) * 1e6 for h in hosts)
+
+
+def test_not_synced_before_any_exchange() -> None:
+    cm = ClockMap()
+    assert not cm.synced and math.isnan(cm.to_host(123))
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.floats(-3e9, 3e9), st.floats(-200, 200), st.integers(0, 2**31))
+def test_offset_and_drift_are_recovered(offset_us: float, ppm: float, seed: int) -> None:
+    rng = random.Random(seed)
+    ex, mcu = exchanges(offset_us, ppm, 60, 1.0, rng, outliers=0.2)
+    cm = ClockMap()
+    for e in ex:
+        cm.add(e)
+    # Half the delay asymmetry at most (50 us) plus quantisation: well inside 100 us over the window.
+    assert worst_error_us(cm, mcu, [HOST0 + k for k in range(0, 60, 5)]) < 60
+    assert cm.drift_ppm == pytest.approx(ppm, abs=3)
+
+
+def test_a_burst_at_start_is_usable_at_once() -> None:
+    rng = random.Random(1)
+    ex, mcu = exchanges(1.23e6, 100, 8, 0.01, rng)
+    cm = ClockMap()
+    for e in ex:
+        cm.add(e)
+    assert cm.synced
+    # Within 1 s of the burst a 100 ppm drift has moved the clock by 100 us at most.
+    assert worst_error_us(cm, mcu, [HOST0, HOST0 + 0.5]) < 100
+
+
+def test_long_round_trips_do_not_pull_the_fit() -> None:
+    rng = random.Random(2)
+    ex, mcu = exchanges(0, 0, 40, 1.0, rng, outliers=0.4)
+    cm = ClockMap()
+    for e in ex:
+        cm.add(e)
+    assert worst_error_us(cm, mcu, [HOST0 + 20]) < 60
+    naive = sum((e.host_mid_s - e.mcu_mid_us * 1e-6) for e in ex) / len(ex)
+    assert abs(naive - (cm.to_host(0))) * 1e6 > 100  # averaging everything would be far off
+
+
+def test_impossible_exchanges_are_rejected() -> None:
+    cm = ClockMap()
+    cm.add(Exchange(10.0, 100, 50, 10.001))  # pong left before the ping arrived
+    cm.add(Exchange(10.0, 100, 200, 9.0))  # answered before it was asked
+    assert cm.rejected == 2 and not cm.synced

@@ -1,0 +1,295 @@
+"""End to end against the firmware-in-the-loop simulator (build/hil_sim/airexo-sim, built by `make test`).
+
+Real-time runs are few and at most 3 s; exact fault accounting is checked on the deterministic
+virtual-time sim through the same decoder and stream (its capture replayed)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from airexo_host import protocol as P
+from airexo_host.stream import StreamReader
+from airexo_host.transport import TransportError
+from airexo_host.transport.replay import ReplayTransport
+from airexo_host.transport.sim import find_sim
+
+KINDS = {
+    "no_reply": "TIMEOUT",
+    "bad_crc": "BAD_CRC",
+    "wrong_id": "WRONG_ID",
+    "truncated": "TRUNCATED",
+    "exception": "EXCEPTION",
+}
+
+
+@pytest.fixture(scope="module")
+def sim() -> Path:
+    try:
+        return find_sim()
+    except TransportError as exc:
+        pytest.fail(str(exc))
+
+
+def stream(*args: str, timeout: float = 30, env: dict | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        # Not `-m airexo_host.cli`: that runs cli.py as __main__, a second copy whose CliError is not the one
+        # the commands raise.
+        [
+            sys.executable,
+            "-c",
+            "import sys; from airexo_host.cli import main; sys.exit(main())",
+            "stream",
+            *args,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env={**os.environ, **(env or {})},
+    )
+
+
+def parse(out: str) -> tuple[list[dict], dict]:
+    objs = [json.loads(line) for line in out.splitlines() if line.strip()]
+    return objs[:-1], objs[-1]
+
+
+def reading(o: dict) -> tuple:
+    return o["seq"], o["t_mcu_us"], tuple(o["raw"]), tuple(o["age_us"]), tuple(o["status"])
+
+
+def true_host_us(t_mcu: int, offset_us: int, ppm: float, near_us: float) -> float:
+    """The sim's MCU clock is (CLOCK_MONOTONIC us - offset) * (1 + ppm) mod 2^32 (hil_sim/sim.c):
+    invert it, choosing the 2^32 turn that lands nearest the host's estimate."""
+    base = t_mcu / (1 + ppm * 1e-6) + offset_us
+    turn = 2**32 / (1 + ppm * 1e-6)
+    return base + round((near_us - base) / turn) * turn
+
+
+def test_live_sim_is_clean_synced_and_replays_identically(sim: Path, tmp_path: Path) -> None:
+    cap = tmp_path / "live.cap"
+    offset, ppm = 987_654_321, 80.0
+    live = stream(
+        "--seconds",
+        "3",
+        "--json",
+        "--summary-json",
+        "--capture",
+        str(cap),
+        "--sim-clock-offset-us",
+        str(offset),
+        "--sim-drift-ppm",
+        str(ppm),
+    )
+    assert live.returncode == 0, live.stderr
+    samples, summary = parse(live.stdout)
+    assert summary["frames"] > 0 and summary["samples"] == len(samples) > 30
+    assert summary["dropped"] == 0 and summary["crc_errors"] == 0
+    assert set(summary["rejects"]) <= {"unsynced"}, summary["rejects"]
+    assert "hil-sim" in summary["device"] and "hil-sim" in live.stderr
+    assert len(summary["encoders"]) == 16 and all(
+        sum(e.values()) == len(samples) for e in summary["encoders"]
+    )
+    assert summary["latency_ms_p99"] is not None and summary["clock"]["synced"]
+    # Clock map within 100 us of the sim's true clock, for every sample after the first ping.
+    errs = [
+        abs(true_host_us(s["t_mcu_us"], offset, ppm, s["t_host"] * 1e6) - s["t_host"] * 1e6)
+        for s in samples
+        if s["t_host"] is not None
+    ]
+    assert len(errs) > 0.9 * len(samples)
+    assert max(errs) < 100, f"clock map off by up to {max(errs):.0f} us"
+    assert summary["clock"]["drift_ppm"] == pytest.approx(ppm, abs=30)
+    # The capture replays to the very same samples.
+    rep = stream("--replay", str(cap), "--json", "--summary-json")
+    assert rep.returncode == 0, rep.stderr
+    rsamples, rsummary = parse(rep.stdout)
+    assert [reading(s) for s in rsamples] == [reading(s) for s in samples]
+    assert rsummary["encoders"] == summary["encoders"]
+
+
+def test_live_sim_faults_are_detected_and_reported_beside_the_injections(sim: Path) -> None:
+    spec = ",".join(f"{k}=0.02" for k in KINDS)
+    r = stream("--seconds", "3", "--json", "--summary-json", "--sim-faults", spec, "--sim-seed", "11")
+    assert r.returncode == 0, r.stderr
+    samples, summary = parse(r.stdout)
+    assert summary["dropped"] == 0 and summary["crc_errors"] == 0
+    inj = summary["sim_injected"]
+    assert summary["sim_injected_seq"] == summary["last_seq"]
+    host = {k: np.array([e.get(st, 0) for e in summary["encoders"]]) for k, st in KINDS.items()}
+    injected = {k: np.array(inj[k]) for k in KINDS}
+    assert sum(int(v.sum()) for v in injected.values()) > 20, "too few injections to test anything"
+    # Every injected fault shows as a fault. A real-time sim on a shared machine also times out now
+    # and then on its own, and the sim counts an injection when the request goes out, so up to one
+    # per bus can be in flight at its last snapshot.
+    n_buses = 2
+    for k in KINDS:
+        assert host[k].sum() >= injected[k].sum() - n_buses, (k, host[k], injected[k])
+    faults = sum(host.values())
+    assert (faults >= sum(injected.values()) - 1).all()
+    # A slot whose status is a fault is never also presented as a valid angle.
+    for s in samples:
+        assert [d is None for d in s["deg"]] == [st != P.Status.OK for st in s["status"]], s
+
+
+def virtual(sim: Path, tmp: Path, n: int, faults: str, *extra: str) -> dict:
+    files = {k: tmp / f"v.{k}" for k in ("cap", "report", "truth", "can")}
+    out = subprocess.run(
+        [
+            str(sim),
+            "--virtual",
+            "--samples",
+            str(n),
+            "--faults",
+            faults,
+            "--seed",
+            "7",
+            "--capture",
+            str(files["cap"]),
+            "--report",
+            str(files["report"]),
+            "--truth",
+            str(files["truth"]),
+            *extra,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 0, out.stderr
+    return files
+
+
+def replay_samples(path: Path) -> tuple[list[P.Sample], StreamReader]:
+    t = ReplayTransport(str(path))
+    t.open()
+    r = StreamReader(t)
+    got: list[P.Sample] = []
+    while not t.eof:
+        got += r.poll(0)
+    t.close()
+    return got, r
+
+
+def test_virtual_sim_host_counts_equal_injections_exactly(sim: Path, tmp_path: Path) -> None:
+    f = virtual(sim, tmp_path, 2000, ",".join(f"{k}=0.02" for k in KINDS))
+    r = stream("--replay", str(f["cap"]), "--summary-json")
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout.splitlines()[-1])
+    report = json.loads(f["report"].read_text())
+    assert summary["samples"] == report["samples"] == 2000 and summary["dropped"] == 0
+    for k, st in KINDS.items():
+        assert [e.get(st, 0) for e in summary["encoders"]] == report["injected"][k], k
+
+
+def test_no_faulty_reading_is_ever_ok(sim: Path, tmp_path: Path) -> None:
+    """With every detectable fault injected, bit errors included, each OK reading is the true angle
+    (within one count) of the sim's truth file. ('stuck' is left out: a frozen but well-formed reply
+    cannot be told from a still joint on the link.)"""
+    f = virtual(sim, tmp_path, 1500, ",".join(f"{k}=0.02" for k in KINDS) + ",bit_error=0.001")
+    got, reader = replay_samples(f["cap"])
+    truth = {int(row["seq"]): row for row in csv.DictReader(f["truth"].open())}
+    assert len(got) == 1500 and reader.dropped == 0
+    faults = 0
+    for s in got:
+        row = truth[s.seq]
+        true = np.array([int(row[f"truth{i}"]) for i in range(16)])
+        d = np.abs((s.raw.astype(int) >> 4) - true) % 4096
+        d = np.minimum(d, 4096 - d)
+        assert (d[s.valid] <= 1).all(), f"seq {s.seq}: OK reading off the truth: {d.tolist()}"
+        faults += int((~s.valid).sum())
+    assert faults > 100
+
+
+def test_can_path_gives_the_same_samples_as_the_uart(sim: Path, tmp_path: Path) -> None:
+    import can
+    from airexo_host.transport.can import CanTransport
+
+    f = virtual(sim, tmp_path, 300, "no_reply=0.05,bad_crc=0.05", "--can-log", str(tmp_path / "v.can.log"))
+    uart, _ = replay_samples(f["cap"])
+    tx = can.Bus(interface="virtual", channel="airexo-test", receive_own_messages=False)
+    rx_transport = CanTransport("virtual:airexo-test", base_id=P.CAN_ID_BASE)
+    rx_transport.open()
+    try:
+        n = 0
+        for msg in can.LogReader(str(tmp_path / "v.can.log")):
+            tx.send(msg)
+            n += 1
+        # The sim stops at its sample count, possibly before the last sample's 5 frames are all out.
+        assert len(uart) - 1 <= n // 5 <= len(uart)
+        r = StreamReader(rx_transport)
+        got: list[P.Sample] = []
+        deadline = time.monotonic() + 10
+        while len(got) < n // 5 and time.monotonic() < deadline:
+            got += r.poll(0.05)
+    finally:
+        rx_transport.close()
+        tx.shutdown()
+    assert rx_transport.incomplete == 0 and r.dropped == 0
+    assert len(got) == n // 5
+    assert [(s.seq, s.t_mcu_us, s.status.tolist(), s.raw.tolist()) for s in got] == [
+        (s.seq, s.t_mcu_us, s.status.tolist(), (s.raw & 0xFFF0).tolist()) for s in uart[: len(got)]
+    ]
+
+
+def test_missing_port_is_one_line_and_exit_2() -> None:
+    r = stream("--port", "/dev/ttyAIREXO-none", "--seconds", "1")
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "/dev/ttyAIREXO-none does not exist" in lines[0]
+
+
+def test_missing_simulator_is_one_line_and_exit_2(tmp_path: Path) -> None:
+    r = stream("--seconds", "1", env={"AIREXO_SIM": str(tmp_path / "nope")})
+    assert r.returncode == 2
+    assert r.stderr.strip().splitlines() == [
+        f"airexo-host stream: error: simulator not built (AIREXO_SIM={tmp_path / 'nope'}): run `make native`"
+    ]
+
+
+@pytest.mark.parametrize("garbage", [False, True], ids=["silent", "garbage"])
+def test_a_port_that_does_not_speak_the_protocol_exits_2_within_2_s(garbage: bool) -> None:
+    master, slave = os.openpty()
+    stop = threading.Event()
+
+    def babble() -> None:
+        rng = np.random.default_rng(0)
+        while not stop.is_set():
+            try:
+                os.write(master, rng.integers(0, 256, 64, dtype=np.uint8).tobytes() + b"\x00")
+            except OSError:
+                return
+            time.sleep(0.005)
+
+    def drain() -> None:  # read what the host sends so its writes never block
+        while not stop.is_set():
+            try:
+                os.read(master, 4096)
+            except OSError:
+                return
+
+    threads = [threading.Thread(target=drain, daemon=True)]
+    if garbage:
+        threads.append(threading.Thread(target=babble, daemon=True))
+    for t in threads:
+        t.start()
+    try:
+        t0 = time.monotonic()
+        r = stream("--port", os.ttyname(slave), "--seconds", "5")
+        took = time.monotonic() - t0
+    finally:
+        stop.set()
+        os.close(slave)
+        os.close(master)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "no AirExo device answered" in lines[0], r.stderr
+    assert took < 4.0  # 2 s wait + interpreter start

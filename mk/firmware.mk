@@ -23,3 +23,16 @@ qemu-bridge:
 	cmake --build $(BUILD)/qemu-bridge
 
 TEST_PREREQS += qemu-bridge
+
+# Offline PlatformIO build (env "offline"): PLATFORMIO_CORE_DIR inside build/, tool-scons
+# made from pip's SCons by firmware/pio/setup_core.py, the local platform and the
+# toolchain link package under firmware/pio/. No download, no telemetry.
+PIO_CORE := $(abspath $(BUILD))/pio-core
+PIO_ENV := PLATFORMIO_CORE_DIR=$(PIO_CORE) PLATFORMIO_SETTING_ENABLE_TELEMETRY=No \
+  PLATFORMIO_SETTING_CHECK_PLATFORMIO_INTERVAL=3650 PLATFORMIO_SETTING_CHECK_PRUNE_SYSTEM_THRESHOLD=0
+.PHONY: firmware-pio
+firmware-pio:
+	$(PY) firmware/pio/setup_core.py $(PIO_CORE)
+	cd firmware && $(PIO_ENV) $(abspath $(VENV))/bin/pio run -e offline -e offline_feather
+
+TEST_PREREQS += firmware-pio

@@ -279,13 +279,14 @@ void fb_run_until(uint32_t t_end)
 {
     while ((int32_t)(t_end - fb.now) > 0) {
         uint32_t hint = device_poll();
+        fb.now += 1u; /* a poll costs 1 us of virtual time, as in the simulator */
         uint32_t ev = next_event();
-        uint32_t step = hint < ev ? hint : ev;
-        uint32_t left = t_end - fb.now;
-        if (step > left) {
-            step = left;
+        uint32_t step = hint < ev ? hint : ev; /* then sleep until the hint or a byte event */
+        if (fb.host_in_pos < fb.host_in_len) {
+            step = 0; /* host bytes waiting: a port wakes the core on arrival */
         }
-        fb.now += step ? step : 1u; /* a poll costs 1 us, as in the simulator */
+        uint32_t left = (int32_t)(t_end - fb.now) > 0 ? t_end - fb.now : 0u;
+        fb.now += step < left ? step : left;
     }
 }
 

@@ -1,0 +1,110 @@
+"""Host data path speed (issue 2, items 3 and 5).
+
+decode_frames_per_s: FrameDecoder over a sim capture of >= 10^5 SAMPLE frames fed in 64 KiB chunks,
+    median of 5 runs, one core (the decoder is single-threaded Python). Target >= 50 000.
+stream_frames_per_s: the same capture through ReplayTransport + StreamReader (unwrap, counters).
+latency_ms_p50 / latency_ms_p99: real-time sim on a pty, 10 s, faults off: host receive-and-decode
+    time minus the sample's MCU time mapped by the clock map (no wire time on a pty). Target <= 1 ms.
+"""
+
+from __future__ import annotations
+
+import statistics
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+N_FRAMES = 100_000
+RUNS = 5
+LATENCY_S = 10.0
+
+
+def _capture(path: Path) -> None:
+    from airexo_host.transport.sim import find_sim
+
+    subprocess.run(
+        [str(find_sim()), "--virtual", "--samples", str(N_FRAMES), "--seed", "1", "--capture", str(path)],
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
+
+
+def _decode_rate(data: bytes) -> tuple[float, int]:
+    from airexo_host.protocol import FrameDecoder, Sample
+
+    dec = FrameDecoder()
+    t0 = time.perf_counter()
+    n = 0
+    for off in range(0, len(data), 65536):
+        for m in dec.feed(data[off : off + 65536]):
+            n += isinstance(m, Sample)
+    return n / (time.perf_counter() - t0), n
+
+
+def _stream_rate(path: Path) -> float:
+    from airexo_host.stream import StreamReader
+    from airexo_host.transport.replay import ReplayTransport
+
+    t = ReplayTransport(str(path))
+    t.open()
+    r = StreamReader(t)
+    t0 = time.perf_counter()
+    while not t.eof:
+        r.poll(0)
+    dt = time.perf_counter() - t0
+    t.close()
+    return r.samples / dt
+
+
+def _latency() -> dict[str, float]:
+    from airexo_host.stream import StreamReader
+    from airexo_host.transport.sim import SimTransport
+
+    t = SimTransport([])
+    t.open()
+    try:
+        r = StreamReader(t)
+        r.connect()
+        end = time.monotonic() + LATENCY_S
+        while time.monotonic() < end:
+            r.poll(0.05)
+    finally:
+        t.close()
+    return {
+        "latency_ms_p50": round(r.latency_ms(50), 4),
+        "latency_ms_p99": round(r.latency_ms(99), 4),
+        "latency_samples": len(r.latency_s),
+        "latency_rate_hz": round(r.rate_hz, 2),
+        "latency_dropped": r.dropped,
+        "clock_rtt_min_us": round(r.clock.min_rtt_s * 1e6, 1),
+    }
+
+
+def run() -> dict[str, object]:
+    with tempfile.TemporaryDirectory() as tmp:
+        cap = Path(tmp) / "bench.cap"
+        _capture(cap)
+        data = cap.read_bytes()
+        rates = []
+        for _ in range(RUNS):
+            rate, n = _decode_rate(data)
+            rates.append(rate)
+        assert n >= N_FRAMES - 1, f"decoded {n} of {N_FRAMES} frames"
+        stream = statistics.median(_stream_rate(cap) for _ in range(3))
+    out: dict[str, object] = {
+        "decode_frames_per_s": round(statistics.median(rates)),
+        "decode_frames": n,
+        "stream_frames_per_s": round(stream),
+        "decode_target_frames_per_s": 50_000,
+    }
+    out.update(_latency())
+    out["latency_target_ms_p99"] = 1.0
+    return out
+
+
+if __name__ == "__main__":
+    import json
+
+    print(json.dumps(run(), indent=1))

@@ -1,0 +1,62 @@
+"""Which ball seats to fill so the limiter lets a joint move over the robot's range.
+
+The tooth under the post-joint points at 0 deg when the joint is at q = 0. A ball in the seat at angle b
+stops the tooth at b - h (moving up) or b + h (moving down), h = spec.stop_half_angle_deg().
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from . import spec
+
+SEATS = round(360 / spec.BALL_SEAT_STEP_DEG)
+
+
+@dataclass(frozen=True)
+class LimiterSetting:
+    seats_deg: tuple[float, ...]  # seat angles holding a ball, in (-180, 180]
+    lower_deg: float  # range the exoskeleton joint can move over
+    upper_deg: float
+    robot_lower_deg: float
+    robot_upper_deg: float
+
+    @property
+    def balls(self) -> int:
+        return len(self.seats_deg)
+
+    @property
+    def shortfall_deg(self) -> float:
+        """How much of the robot's range the joint cannot reach (0 when covered)."""
+        return max(0.0, self.lower_deg - self.robot_lower_deg) + max(
+            0.0, self.robot_upper_deg - self.upper_deg
+        )
+
+
+def _wrap(a: float) -> float:
+    a = math.fmod(a, 360.0)
+    if a <= -180:
+        a += 360
+    if a > 180:
+        a -= 360
+    return round(a, 6)
+
+
+def setting(robot_lower_rad: float, robot_upper_rad: float) -> LimiterSetting:
+    """Fewest balls whose stops leave the robot's whole range free, or the best single ball if none can."""
+    lo, hi = math.degrees(robot_lower_rad), math.degrees(robot_upper_rad)
+    if hi <= lo:
+        raise ValueError(
+            f"joint range [{lo:.1f}, {hi:.1f}] deg is empty: the upper limit must exceed the lower"
+        )
+    h = spec.stop_half_angle_deg()
+    step = spec.BALL_SEAT_STEP_DEG
+    b_hi = math.ceil((hi + h) / step - 1e-9) * step  # nearest seat above the upper stop
+    b_lo = math.floor((lo - h) / step + 1e-9) * step
+    if b_hi - b_lo < 360 - 1e-9:
+        return LimiterSetting((_wrap(b_lo), _wrap(b_hi)), b_lo + h, b_hi - h, lo, hi)
+    # The range is wider than one ball allows (360 - 2h): one ball, centred on the unreachable gap.
+    centre = (lo + hi) / 2 + 180
+    b = round(centre / step) * step
+    return LimiterSetting((_wrap(b),), b - 360 + h, b - h, lo, hi)

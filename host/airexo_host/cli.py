@@ -15,6 +15,7 @@ import sys
 COMMANDS: dict[str, tuple[str, str]] = {
     "stream": ("airexo_host.stream_cmd", "stream encoder samples from the exoskeleton (default: the sim)"),
     "robot": ("airexo_host.robot_cmd", "robot models: joint limits, flange poses, collision checks"),
+    "cad": ("airexo_host.cad_cmd", "generate the exoskeleton CAD (STEP, STL, URDF, BOM) for a robot"),
 }
 
 

@@ -14,8 +14,10 @@ import sys
 # name -> (module, one-line help). Add a line here for a new command.
 COMMANDS: dict[str, tuple[str, str]] = {
     "stream": ("airexo_host.stream_cmd", "stream encoder samples from the exoskeleton (default: the sim)"),
-    "robot": ("airexo_host.robot_cmd", "robot models: joint limits, flange poses, collision checks"),
     "cad": ("airexo_host.cad_cmd", "generate the exoskeleton CAD (STEP, STL, URDF, BOM) for a robot"),
+    "robot": ("airexo_host.robot_cmd", "robot models: joint limits, flange poses, collision checks"),
+    "calibrate": ("airexo_host.calibrate_cmd", "calibrate the exoskeleton against a robot pose (Eq. 1)"),
+    "teleop": ("airexo_host.teleop_cmd", "teleoperate a robot (sim or Flexiv) with safety checks"),
 }
 
 

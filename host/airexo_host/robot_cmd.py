@@ -11,11 +11,12 @@ import numpy as np
 from airexo_host.robot import ARM_MODELS, DEFAULT_MARGIN
 
 
-def add_robot_arguments(p: argparse.ArgumentParser, default: str = "rizon4") -> None:
-    """Options that pick a robot model; shared with `calibrate` and `teleop`."""
+def add_robot_arguments(
+    p: argparse.ArgumentParser, default: str = "rizon4", robot_alias: bool = True
+) -> None:
+    """Options that pick a robot model; shared with `calibrate` and `teleop` (--robot: the backend there)."""
     p.add_argument(
-        "--model",
-        "--robot",
+        *(("--model", "--robot") if robot_alias else ("--model",)),
         dest="model",
         default=default,
         choices=ARM_MODELS,

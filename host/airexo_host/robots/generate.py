@@ -260,6 +260,7 @@ def srdf(arm: Arm, margin: float = 0.03, samples: int = 20000, seed: int = 1) ->
     """Pairs of one arm's links that are not checked: adjacent links, and pairs whose capsules
     meet by construction (see below)."""
     import pinocchio as pin
+
     from airexo_host.robot import capsules_from_urdf_geometry
 
     text = urdf(arm)

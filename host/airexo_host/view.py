@@ -1,0 +1,309 @@
+"""Live rerun view: the robot model driven by the exoskeleton, angles, commands and faults.
+
+Entities (all on the ``mcu_time`` timeline of the sample they came from, plus ``host_time``):
+  robot/<geometry>          the collision capsules/boxes, moved by a Transform3D per frame;
+                            links of a colliding pair turn red, the rest stay grey
+  exo/deg/{left,right}      raw encoder angles (deg), one series per slot
+  exo/status/{left,right}   per-encoder status (0 = OK, see airexo_proto.h)
+  stream/rate_hz            samples per second
+  teleop/q/{left,right}     commanded joints (rad), teleop/target/... the calibrated targets
+  teleop/clamped, teleop/hold   joints clamped at a limit and why the robot held (bit flags)
+  events                    text log: collisions, clamps, faults, stalls
+
+Sinks: a spawned native viewer (default), ``--rrd FILE`` (a recording, for headless machines),
+or ``--serve`` (the web viewer, bound to 127.0.0.1 only). rerun is imported when a view opens.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from airexo_host.calib import CalibratedMap
+    from airexo_host.robot import Robot
+    from airexo_host.safety import Command
+
+GREY = (170, 170, 180, 255)
+RED = (230, 40, 40, 255)
+SCENE = (120, 100, 80, 160)
+SLOT_NAMES = [f"{'L' if s < 8 else 'R'}{s % 8 + 1 if s % 8 < 7 else 'g'}" for s in range(16)]
+
+
+def add_view_arguments(p: argparse.ArgumentParser) -> None:
+    """--view/--rrd/--serve (and the model shown), for `stream` and `teleop`."""
+    g = p.add_argument_group("live view (rerun)")
+    g.add_argument("--view", action="store_true", help="open a rerun viewer with the live data")
+    g.add_argument("--rrd", metavar="FILE", help="save the view to a recording FILE instead (headless)")
+    g.add_argument("--serve", action="store_true", help="serve the web viewer on 127.0.0.1 (implies --view)")
+    g.add_argument("--view-model", default=None, help="robot model shown by `stream --view` (default rizon4)")
+    g.add_argument("--view-calib", metavar="FILE", help="calibration mapping the exoskeleton onto that model")
+
+
+def open_view(args: argparse.Namespace, robot: Robot | None = None, cal_map: CalibratedMap | None = None):
+    """A LiveView from the options, or None when no view was asked for. For `stream`, which has
+    no robot, the model comes from --view-model and --view-calib (or encoder zero = joint zero)."""
+    if not (getattr(args, "view", False) or getattr(args, "rrd", None) or getattr(args, "serve", False)):
+        return None
+    from airexo_host.cli import CliError
+
+    if robot is None:
+        from airexo_host.robot import Robot, RobotError
+
+        try:
+            robot = Robot(args.view_model or "rizon4")
+        except RobotError as exc:
+            raise CliError(str(exc)) from None
+    if cal_map is None:
+        cal_map = _view_map(robot, getattr(args, "view_calib", None))
+    try:
+        return LiveView(robot, cal_map, rrd=args.rrd, serve=args.serve)
+    except OSError as exc:
+        raise CliError(f"cannot open the view: {exc}") from None
+
+
+def _view_map(robot: Robot, calib_path: str | None) -> CalibratedMap:
+    from airexo_host.calib import Calibration, CalibrationError, JointCal, default_slots
+
+    if calib_path:
+        from airexo_host.cli import CliError
+
+        try:
+            cal = Calibration.load(calib_path)
+            cal.check_robot(robot.arm_model, robot.joint_names)
+            return cal.compile(robot.lower, robot.upper)
+        except CalibrationError as exc:
+            raise CliError(str(exc)) from None
+    slots, _ = default_slots(robot.arms, robot.n_per_arm)
+    joints = [JointCal(n, s) for n, s in zip(robot.joint_names, slots, strict=True)]
+    return Calibration(robot.arm_model, list(robot.arms), joints).compile(robot.lower, robot.upper)
+
+
+def blueprint(robot: Robot) -> Any:
+    import rerun.blueprint as rrb
+
+    series = [rrb.TimeSeriesView(origin=f"exo/deg/{a}", name=f"exoskeleton {a} (deg)") for a in robot.arms]
+    series += [rrb.TimeSeriesView(origin=f"teleop/q/{a}", name=f"commanded {a} (rad)") for a in robot.arms]
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.Spatial3DView(origin="robot", name="robot"),
+                rrb.TextLogView(origin="events", name="events"),
+                row_shares=[3, 1],
+            ),
+            rrb.Vertical(
+                *series,
+                rrb.Horizontal(
+                    rrb.TimeSeriesView(origin="stream", name="stream rate (Hz)"),
+                    rrb.TimeSeriesView(origin="exo/status", name="encoder status (0 = OK)"),
+                    rrb.TimeSeriesView(origin="teleop/flags", name="hold / clamped"),
+                ),
+            ),
+            column_shares=[1, 1],
+        ),
+        collapse_panels=True,
+    )
+
+
+class LiveView:
+    def __init__(
+        self,
+        robot: Robot,
+        cal_map: CalibratedMap | None = None,
+        rrd: str | Path | None = None,
+        serve: bool = False,
+        spawn: bool = True,
+        robot_hz: float = 30.0,
+        app_id: str = "airexo",
+    ) -> None:
+        import rerun as rr
+
+        self.rr = rr
+        self.robot = robot
+        self.map = cal_map
+        self.robot_period = 1.0 / robot_hz
+        self._next_robot = 0.0
+        self._red: set[int] = set()
+        self._proc: subprocess.Popen[bytes] | None = None
+        self.url: str | None = None
+        rr.init(app_id, spawn=False)
+        bp = blueprint(robot)
+        if rrd:
+            rr.save(str(rrd), default_blueprint=bp)
+            self.url = str(rrd)
+        elif serve:
+            self._serve_local()
+            rr.send_blueprint(bp)
+        elif spawn:
+            rr.spawn(default_blueprint=bp)
+        self._log_static()
+        self._rate_t: list[float] = []
+
+    def _serve_local(self, grpc_port: int = 9876, web_port: int = 9090) -> None:
+        """rr.serve_grpc() listens on every interface; the rerun CLI can bind to 127.0.0.1."""
+        exe = Path(sys.executable).with_name("rerun")
+        exe_s = str(exe) if exe.is_file() else shutil.which("rerun")
+        if not exe_s:
+            raise OSError("the rerun executable was not found next to python or on PATH")
+        self._proc = subprocess.Popen(
+            [
+                exe_s,
+                "--serve-web",
+                "--bind",
+                "127.0.0.1",
+                "--port",
+                str(grpc_port),
+                "--web-viewer-port",
+                str(web_port),
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            env={**os.environ, "RERUN_NO_ANALYTICS": "1"},
+        )
+        time.sleep(1.0)  # the server needs a moment before the SDK connects
+        grpc = f"rerun+http://127.0.0.1:{grpc_port}/proxy"
+        self.rr.connect_grpc(grpc)
+        self.url = f"http://127.0.0.1:{web_port}/?url={grpc}"
+        print(f"rerun web viewer: {self.url}", file=sys.stderr)
+
+    def _log_static(self) -> None:
+        rr = self.rr
+        rr.log("robot", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        self._paths = []
+        for gi, spec in enumerate(self.robot.geometry_specs):
+            path = f"robot/{spec['name']}_{gi}"
+            self._paths.append(path)
+            if spec["kind"] == "capsule":
+                rr.log(
+                    f"{path}/shape",
+                    rr.Capsules3D(
+                        lengths=[spec["length"]],
+                        radii=[spec["radius"]],
+                        translations=[[0, 0, -spec["length"] / 2]],
+                        colors=[GREY],
+                    ),
+                    static=True,
+                )
+            elif spec["kind"] == "box":
+                rr.log(f"{path}/shape", rr.Boxes3D(sizes=[spec["size"]], colors=[SCENE]), static=True)
+        for a in self.robot.arms:
+            names = [f"joint{i + 1}" for i in range(self.robot.n_per_arm)]
+            rr.log(f"teleop/q/{a}", rr.SeriesLines(names=names), static=True)
+            rr.log(f"teleop/target/{a}", rr.SeriesLines(names=names), static=True)
+            base = 0 if a == "left" else 8
+            rr.log(f"exo/deg/{a}", rr.SeriesLines(names=SLOT_NAMES[base : base + 8]), static=True)
+            rr.log(f"exo/status/{a}", rr.SeriesLines(names=SLOT_NAMES[base : base + 8]), static=True)
+        rr.log("teleop/flags", rr.SeriesLines(names=["hold", "clamped joints"]), static=True)
+        # scene obstacles and fixed links do not move: their pose once, static
+        poses = self.robot.geometry_poses(self.robot.home)
+        for gi, g in enumerate(self.robot.geom.geometryObjects):
+            if g.parentJoint == 0:
+                self._log_pose(gi, poses[gi], static=True)
+        self._moving = [gi for gi, g in enumerate(self.robot.geom.geometryObjects) if g.parentJoint != 0]
+
+    def _log_pose(self, gi: int, m: np.ndarray, static: bool = False) -> None:
+        self.rr.log(
+            self._paths[gi], self.rr.Transform3D(translation=m[:3, 3], mat3x3=m[:3, :3]), static=static
+        )
+
+    def _set_time(self, t_mcu_us: int | None, t_host: float) -> None:
+        if t_mcu_us is not None:
+            self.rr.set_time("mcu_time", duration=t_mcu_us * 1e-6)
+        self.rr.set_time("host_time", duration=t_host)
+
+    # ---- what gets logged ------------------------------------------------------------------------
+    def log_robot(self, q: np.ndarray, colliding: tuple[str, ...] = ()) -> None:
+        poses = self.robot.geometry_poses(q)
+        for gi in self._moving:
+            self._log_pose(gi, poses[gi])
+        specs = self.robot.geometry_specs
+        red = {gi for gi, s in enumerate(specs) if s["name"] in colliding and s["kind"] == "capsule"}
+        for gi in red ^ self._red:  # only the links whose colour changes
+            self.rr.log(
+                f"{self._paths[gi]}/shape",
+                self.rr.Capsules3D.from_fields(colors=[RED if gi in red else GREY]),
+            )
+        self._red = red
+
+    def log_sample(self, s: Any, reader: Any = None, now: float | None = None) -> None:
+        """One exoskeleton sample: angles, statuses, rate; the robot moved by --view-calib."""
+        rr = self.rr
+        now = time.monotonic() if now is None else now
+        self._set_time(int(s.t_mcu_us), now)
+        deg = np.where(s.status == 0, s.raw.astype(np.float64) * 360.0 / 65536.0, np.nan)  # a fault is a gap
+        for a, base in (("left", 0), ("right", 8)):
+            if a in self.robot.arms:
+                rr.log(f"exo/deg/{a}", rr.Scalars(deg[base : base + 8]))
+                rr.log(f"exo/status/{a}", rr.Scalars(s.status[base : base + 8].astype(np.float64)))
+        self._rate_t.append(now)
+        if len(self._rate_t) > 50:
+            self._rate_t = self._rate_t[-50:]
+        rate = (
+            reader.rate_hz
+            if reader is not None
+            else (
+                (len(self._rate_t) - 1) / (self._rate_t[-1] - self._rate_t[0])
+                if len(self._rate_t) > 2
+                else 0.0
+            )
+        )
+        rr.log("stream/rate_hz", rr.Scalars([float(rate)]))
+        bad = [SLOT_NAMES[i] for i in range(16) if 2 <= int(s.status[i]) <= 7]
+        if bad:
+            rr.log("events", rr.TextLog(f"encoder fault: {', '.join(bad)}", level=rr.TextLogLevel.WARN))
+        if self.map is not None and now >= self._next_robot:
+            self._next_robot = now + self.robot_period
+            q = self.map.joints(np.nan_to_num(deg, nan=0.0))[0]
+            self.log_robot(q)
+
+    def log_teleop(self, now: float, enc: Any, target: np.ndarray | None, cmd: Command) -> None:
+        """One teleop cycle: logged when a new sample arrived or the robot held (cheap otherwise)."""
+        rr = self.rr
+        s = enc.last_sample
+        new = s is not None and s is not getattr(self, "_last_s", None)
+        if new:
+            self._last_s = s
+            self.log_sample(s, now=now)
+        elif not cmd.hold:
+            return
+        self._set_time(None if s is None else int(s.t_mcu_us), now)
+        for a in self.robot.arms:
+            sl = self.robot.arm_slice(a)
+            rr.log(f"teleop/q/{a}", rr.Scalars(cmd.q[sl]))
+            if target is not None:
+                rr.log(f"teleop/target/{a}", rr.Scalars(target[sl]))
+        rr.log("teleop/flags", rr.Scalars([float(int(cmd.hold)), float(cmd.clamped.sum())]))
+        if cmd.hold and cmd.hold != getattr(self, "_last_hold", 0):
+            why = cmd.hold.name or str(int(cmd.hold))
+            text = f"hold: {why}" + (f" ({cmd.collision})" if cmd.collision else "")
+            rr.log("events", rr.TextLog(text, level=rr.TextLogLevel.WARN))
+        if cmd.clamped.any() and not getattr(self, "_last_clamped", False):
+            names = [n for n, c in zip(self.robot.joint_names, cmd.clamped, strict=True) if c]
+            rr.log(
+                "events", rr.TextLog(f"clamped at a limit: {', '.join(names)}", level=rr.TextLogLevel.INFO)
+            )
+        self._last_clamped = bool(cmd.clamped.any())
+        self._last_hold = int(cmd.hold)
+        if now >= self._next_robot or cmd.collision:
+            self._next_robot = now + self.robot_period
+            pair = tuple(cmd.collision.split(" - ")) if cmd.collision else ()
+            self.log_robot(cmd.q, pair)
+
+    def close(self) -> None:
+        try:
+            self.rr.disconnect()
+        finally:
+            if self._proc is not None:
+                self._proc.terminate()
+                try:
+                    self._proc.wait(timeout=2)
+                except subprocess.TimeoutExpired:
+                    self._proc.kill()

@@ -1,0 +1,305 @@
+"""Teleop loop behaviour on a fake clock: start gate and ramp, watchdog (stall, encoder fault),
+Ctrl-C; the kinematic sim robot's limits; the Flexiv backend against the real flexivrdk API."""
+
+from __future__ import annotations
+
+import threading
+from typing import ClassVar
+
+import numpy as np
+import pytest
+from airexo_host.backends import BackendError
+from airexo_host.backends.flexiv import FlexivRobot, parse_serials
+from airexo_host.backends.sim import SimRobot
+from airexo_host.calib import Calibration, JointCal, default_slots
+from airexo_host.protocol import Sample
+from airexo_host.robot import Robot
+from airexo_host.safety import Hold
+from airexo_host.teleop import Teleop, TeleopConfig, TeleopError
+
+flexivrdk = pytest.importorskip("flexivrdk")  # installed in .venv (Python 3.12); absent on 3.11
+
+
+class Clock:
+    def __init__(self) -> None:
+        self.t = 100.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return Robot("rizon4")
+
+
+def identity_cal(robot: Robot) -> Calibration:
+    """Encoder zero = joint zero, k = +1: the reading in degrees is the joint angle."""
+    slots, _ = default_slots(robot.arms, robot.n_per_arm)
+    return Calibration(
+        "rizon4", list(robot.arms), [JointCal(n, s) for n, s in zip(robot.joint_names, slots, strict=True)]
+    )
+
+
+def sample(q: np.ndarray, seq: int, status: dict[int, int] | None = None) -> Sample:
+    raw = np.zeros(16)
+    raw[[*range(7), *range(8, 15)]] = np.degrees(q) % 360 * 65536 / 360
+    st = np.zeros(16, np.uint8)
+    for k, v in (status or {}).items():
+        st[k] = v
+    return Sample(seq, seq * 2000, np.round(raw).astype(np.uint16) % 65535, np.zeros(16, np.uint16), st)
+
+
+def make(robot: Robot, q_robot=None, **cfg):
+    clock = Clock()
+    backend = SimRobot(robot.home if q_robot is None else q_robot, robot.velocity, clock=clock)
+    backend.connect()
+    tele = Teleop(
+        robot,
+        identity_cal(robot).compile(robot.lower, robot.upper),
+        backend,
+        TeleopConfig(**cfg),
+        clock=clock,
+    )
+    return tele, backend, clock
+
+
+def start(tele: Teleop, clock: Clock, q: np.ndarray) -> None:
+    tele.enc.update([sample(q, 0)], clock())
+    tele.begin()
+
+
+def test_start_gate_refuses_a_distant_exoskeleton(robot):
+    tele, _, clock = make(robot, start_threshold=0.5)
+    q = robot.home.copy()
+    q[3] = 0.8
+    with pytest.raises(TeleopError, match=r"left_joint4 .* 0.80 rad from the robot"):
+        start(tele, clock, q)
+
+
+def test_ramp_in_is_slow_then_follows(robot):
+    tele, _, clock = make(robot, ramp_speed=0.3, start_threshold=0.5)
+    q = robot.home.copy()
+    q[3] = 0.4
+    start(tele, clock, q)
+    dt = tele.dt
+    prev = robot.home.copy()
+    for i in range(1, 2000):
+        clock.t += dt
+        cmd = tele.cycle(clock(), [sample(q, i)])
+        assert np.max(np.abs(cmd.q - prev)) <= 0.3 * dt + 1e-12 or not tele.ramping
+        prev = cmd.q
+        if not tele.ramping:
+            break
+    assert not tele.ramping and abs(prev[3] - 0.4) < 0.011
+    # after the ramp the full (scaled) velocity applies
+    q2 = q.copy()
+    q2[3] = 0.6
+    clock.t += dt
+    cmd = tele.cycle(clock(), [sample(q2, 5000)])
+    assert cmd.q[3] - prev[3] == pytest.approx(robot.velocity[3] * 0.5 * dt)
+
+
+def test_watchdog_holds_on_a_stall_and_ramps_back(robot):
+    tele, _, clock = make(robot)
+    start(tele, clock, robot.home)
+    tele.ramping = False
+    clock.t += 0.049
+    assert tele.cycle(clock(), []).hold == Hold.NONE  # 49 ms old: still valid
+    clock.t += 0.002
+    cmd = tele.cycle(clock(), [])
+    assert cmd.hold == Hold.STALL
+    np.testing.assert_array_equal(cmd.q, robot.home)
+    assert tele.ramping  # the exoskeleton may have moved on meanwhile
+    clock.t += 0.002
+    assert tele.cycle(clock(), [sample(robot.home, 1)]).hold == Hold.NONE
+
+
+def test_watchdog_holds_on_a_faulty_commanded_encoder_only(robot):
+    tele, _, clock = make(robot)
+    start(tele, clock, robot.home)
+    q = robot.home.copy()
+    q[2] = 0.1
+    clock.t += 0.002
+    cmd = tele.cycle(clock(), [sample(q, 1, {2: 2})])  # left joint 3 timed out
+    assert cmd.hold == Hold.FAULT and cmd.q[2] == robot.home[2]
+    clock.t += 0.002
+    cmd = tele.cycle(clock(), [sample(q, 2, {7: 3})])  # the gripper's CRC error does not hold the arm
+    assert cmd.hold == Hold.NONE and cmd.q[2] > robot.home[2]
+    clock.t += 0.002
+    assert tele.cycle(clock(), [sample(q, 3, {9: 1})]).hold == Hold.NONE  # one stale reading: still fresh
+
+
+def test_collision_target_is_not_sent(robot):
+    tele, backend, clock = make(robot)
+    start(tele, clock, robot.home)
+    tele.ramping = False
+    q = robot.home.copy()
+    q[1] = -1.9  # into the table
+    held = 0
+    for i in range(1, 3000):
+        clock.t += tele.dt
+        cmd = tele.cycle(clock(), [sample(q, i)])
+        backend.send(cmd.q)
+        assert not robot.in_collision(backend.target)
+        held += bool(cmd.hold & Hold.COLLISION)
+    assert held > 1000 and tele.stats.collisions == held
+
+
+def test_ctrl_c_holds_and_stops(robot):
+    tele, backend, clock = make(robot)
+    calls = {"n": 0}
+
+    def poll():
+        calls["n"] += 1
+        clock.t += 0.002
+        if calls["n"] > 50:
+            raise KeyboardInterrupt
+        return [sample(robot.home, calls["n"])]
+
+    stopped = []
+    backend.stop = lambda: stopped.append(True)  # type: ignore[method-assign]
+    stats = tele.run(poll, threading.Event())
+    assert stopped and stats.cycles > 10
+    np.testing.assert_array_equal(backend.target, tele.safety.last)
+
+
+def test_sim_robot_respects_velocity_and_acceleration():
+    clock = Clock()
+    vmax, amax = np.array([1.0, 2.0]), 4.0
+    r = SimRobot(np.zeros(2), vmax, amax, clock=clock)
+    r.connect()
+    r.send(np.array([1.0, -1.0]))
+    qs = []
+    for _ in range(2000):
+        clock.t += 0.001
+        qs.append(r.read_q())
+    v = np.diff(np.array(qs), axis=0) / 0.001
+    assert np.all(np.abs(v) <= vmax + 1e-9)
+    assert np.all(np.abs(np.diff(v, axis=0)) / 0.001 <= amax + 1e-6)
+    np.testing.assert_allclose(qs[-1], [1.0, -1.0], atol=1e-9)
+
+
+# ---- Flexiv -------------------------------------------------------------------------------------------
+
+USED_ROBOT_API = [
+    "fault",
+    "ClearFault",
+    "estop_released",
+    "ServoOn",
+    "operational",
+    "operational_status",
+    "SwitchMode",
+    "states",
+    "SendJointPosition",
+    "Stop",
+]
+
+
+def test_flexiv_backend_uses_only_the_real_api():
+    for name in USED_ROBOT_API:
+        assert callable(getattr(flexivrdk.Robot, name)), name
+    assert hasattr(flexivrdk.Mode, "NRT_JOINT_POSITION")
+    assert hasattr(flexivrdk.JointGroup, "ARM_1") and hasattr(flexivrdk.JointGroup, "ARM_2")
+    cmd = flexivrdk.NrtJointPositionCmd([0.0] * 7, [0.0] * 7, [1.0] * 7, [3.0] * 7)
+    assert list(cmd.q_d) == [0.0] * 7 and "q" in dir(flexivrdk.RobotStates)
+
+
+class FakeFlexiv:
+    """A connected robot with the RDK's method names; records what the backend asks of it."""
+
+    instances: ClassVar[list[FakeFlexiv]] = []
+
+    def __init__(self, sn: str) -> None:
+        self.sn = sn
+        self.calls: list[str] = []
+        self.sent: list[dict] = []
+        self.q = [0.1 * i for i in range(7)]
+        self.is_fault = False
+        self.modes: list[object] = []
+        FakeFlexiv.instances.append(self)
+
+    def fault(self) -> bool:
+        return self.is_fault
+
+    def ClearFault(self) -> bool:
+        self.calls.append("ClearFault")
+        self.is_fault = False
+        return True
+
+    def estop_released(self) -> bool:
+        return True
+
+    def ServoOn(self) -> None:
+        self.calls.append("ServoOn")
+
+    def operational(self) -> bool:
+        return not self.is_fault
+
+    def operational_status(self) -> str:
+        return "READY"
+
+    def SwitchMode(self, mode) -> None:
+        self.modes.append(mode)
+
+    def states(self):
+        st = type("S", (), {"q": self.q})()
+        return {flexivrdk.JointGroup.ARM_1: st, flexivrdk.JointGroup.ARM_2: st}
+
+    def SendJointPosition(self, cmds) -> None:
+        for g, c in cmds.items():
+            assert isinstance(c, flexivrdk.NrtJointPositionCmd)  # the real command class
+            assert isinstance(g, flexivrdk.JointGroup)
+        self.sent.append(cmds)
+
+    def Stop(self) -> None:
+        self.calls.append("Stop")
+
+
+def fake_rdk():
+    return type(
+        "rdk",
+        (),
+        {
+            "Robot": FakeFlexiv,
+            "Mode": flexivrdk.Mode,
+            "JointGroup": flexivrdk.JointGroup,
+            "NrtJointPositionCmd": flexivrdk.NrtJointPositionCmd,
+        },
+    )
+
+
+def test_flexiv_backend_behaviour(robot):
+    FakeFlexiv.instances.clear()
+    entries = parse_serials("Rizon4-1,Rizon4-2", robot.arms)
+    b = FlexivRobot(entries, 7, robot.velocity * 0.5, rdk=fake_rdk())
+    FakeFlexiv.instances.clear()
+    b.connect()
+    left, right = FakeFlexiv.instances
+    assert left.modes == [flexivrdk.Mode.NRT_JOINT_POSITION] and "ServoOn" in left.calls
+    np.testing.assert_allclose(b.read_q(), [0.1 * i for i in range(7)] * 2)
+    q = np.linspace(-0.5, 0.5, 14)
+    b.send(q)
+    cmd = right.sent[0][flexivrdk.JointGroup.ARM_1]
+    np.testing.assert_allclose(cmd.q_d, q[7:])
+    np.testing.assert_allclose(cmd.dq_max, robot.velocity[7:] * 0.5)
+    assert b.fault() is None
+    right.is_fault = True
+    assert "Rizon4-2 is in fault" in b.fault()
+    b.close()
+    assert "Stop" in left.calls and "Stop" in right.calls
+
+
+def test_flexiv_one_system_two_groups_and_bad_serials(robot):
+    assert parse_serials("Rizon4-9", robot.arms) == [
+        ("left", "Rizon4-9", "ARM_1"),
+        ("right", "Rizon4-9", "ARM_2"),
+    ]
+    with pytest.raises(BackendError, match="one per arm"):
+        parse_serials("a,b,c", robot.arms)
+    FakeFlexiv.instances.clear()
+    b = FlexivRobot(parse_serials("Rizon4-9", robot.arms), 7, robot.velocity, rdk=fake_rdk())
+    b.connect()
+    assert len(FakeFlexiv.instances) == 1
+    b.send(np.zeros(14))
+    assert set(FakeFlexiv.instances[0].sent[0]) == {flexivrdk.JointGroup.ARM_1, flexivrdk.JointGroup.ARM_2}

@@ -10,3 +10,8 @@ target_link_libraries(airexo_sim PUBLIC airexo_sim_world airexo_core)
 
 add_executable(airexo-sim main.c)
 target_link_libraries(airexo-sim PRIVATE airexo_sim)
+
+# QEMU bridge (owned by the STM32 port; it reuses airexo_sim_world).
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/qemu/CMakeLists.txt)
+  add_subdirectory(qemu)
+endif()

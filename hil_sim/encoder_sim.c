@@ -268,6 +268,14 @@ uint64_t encsim_next_event(const struct encsim_bus *bus)
     return UINT64_MAX;
 }
 
+uint64_t encsim_reply_end(const struct encsim_bus *bus)
+{
+    if (bus->reply_pos < bus->reply_len) {
+        return bus->reply_t0 + (uint64_t)bus->reply_len * bus->char_ns;
+    }
+    return encsim_next_event(bus);
+}
+
 bool encsim_take_reply(struct encsim_bus *bus, uint64_t now_ns, uint8_t *byte, uint64_t *t_end_ns)
 {
     encsim_advance(bus, now_ns);

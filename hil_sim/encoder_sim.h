@@ -101,6 +101,10 @@ void encsim_advance(struct encsim_bus *bus, uint64_t now_ns);
 
 uint64_t encsim_next_event(const struct encsim_bus *bus);
 
+/* When the reply in progress is whole (its last byte due), else encsim_next_event(): a
+ * real-time master that does not care about single bytes sleeps until then. */
+uint64_t encsim_reply_end(const struct encsim_bus *bus);
+
 /* Next reply byte whose stop bit ends at or before now; false if none is due. */
 bool encsim_take_reply(struct encsim_bus *bus, uint64_t now_ns, uint8_t *byte, uint64_t *t_end_ns);
 

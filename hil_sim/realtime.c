@@ -9,6 +9,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/prctl.h>
 #include <sys/stat.h>
 #include <termios.h>
 #include <time.h>
@@ -105,7 +106,7 @@ static void rt_iteration(int fd, bool *blocked)
     }
     uint64_t sleep_ns = (uint64_t)hint * 1000u;
     const uint64_t now = mono_ns();
-    const uint64_t ev = sim_world_next_event();
+    const uint64_t ev = sim_world_next_wake();
     if (ev != UINT64_MAX) {
         const uint64_t d = ev > now ? ev - now : 0;
         sleep_ns = d < sleep_ns ? d : sleep_ns;
@@ -127,6 +128,8 @@ int sim_run_realtime(char *err, size_t err_len)
 {
     struct sim *s = &g_sim;
     bool blocked = false;
+    /* Wake-ups of 10-100 us must not be rounded up by the default 50 us timer slack. */
+    prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
     /* Let the core take the sim's configuration before a host is attached, so a refusal is
      * reported here (exit 2) and not as a silent pty. */
     const uint64_t t_cfg = mono_ns();

@@ -135,6 +135,20 @@ static uint64_t world_next_event(void);
 void sim_world_advance_now(void) { world_advance(g_sim.now_ns); }
 uint64_t sim_world_next_event(void) { return world_next_event(); }
 
+uint64_t sim_world_next_wake(void)
+{
+    /* Like world_next_event, but a reply counts once, when whole: the core reads a reply's
+     * bytes in one go, so waking per byte would only add scheduler latency. */
+    uint64_t t = UINT64_MAX;
+    for (unsigned b = 0; b < AX_MAX_BUSES; b++) {
+        const uint64_t a = uart_next_tx(&g_sim.uart[b]);
+        const uint64_t e = encsim_reply_end(&g_sim.bus[b]);
+        t = a < t ? a : t;
+        t = e < t ? e : t;
+    }
+    return t;
+}
+
 static uint64_t world_next_event(void)
 {
     struct sim *s = &g_sim;

@@ -169,6 +169,7 @@ extern volatile sig_atomic_t g_sim_stop;
 /* Plays the world's line events up to g_sim.now_ns; the next one's time (UINT64_MAX: none). */
 void sim_world_advance_now(void);
 uint64_t sim_world_next_event(void);
+uint64_t sim_world_next_wake(void); /* real time: replies count once, when whole */
 
 /* One iteration of the virtual loop (advance world, poll, move the clock). */
 void sim_virtual_step(void);

@@ -37,7 +37,6 @@
 #include "motion.h"
 
 #define N_SERIAL 5 /* USART1 (host) + USART2, USART3, UART4, UART5 (buses 0..3) */
-#define JOIN_NS 1000000u /* see the bus loop */
 
 static volatile sig_atomic_t g_stop;
 static void on_signal(int sig) { (void)sig; g_stop = 1; }
@@ -248,6 +247,7 @@ int main(int argc, char **argv)
     const uint64_t end = seconds > 0 ? t0 + (uint64_t)(seconds * 1e9) : UINT64_MAX;
     bool armed = false; /* firmware has spoken: its USARTs are listening */
     uint64_t wire_free[AX_MAX_BUSES] = {0};
+    unsigned req_pos[AX_MAX_BUSES] = {0};
     unsigned seen[AX_NUM_ENCODERS] = {0};
     uint64_t host_bytes = 0, bus_bytes_in = 0, bus_bytes_out = 0;
     int rc = 0;
@@ -258,18 +258,18 @@ int main(int argc, char **argv)
             uint64_t e = encsim_next_event(&bus[b]);
             next = e < next ? e : next;
         }
-        int timeout_ms = 20;
+        uint64_t wait_ns = 20000000u; /* wake at the next reply byte, at least every 20 ms */
         if (next != UINT64_MAX) {
-            timeout_ms = next <= t ? 0 : (int)((next - t) / 1000000u);
-            timeout_ms = timeout_ms > 20 ? 20 : timeout_ms;
+            wait_ns = next <= t ? 0 : (next - t < wait_ns ? next - t : wait_ns);
         }
+        struct timespec wait_ts = {(time_t)(wait_ns / 1000000000u), (long)(wait_ns % 1000000000u)};
         struct pollfd pf[N_SERIAL + 1];
         unsigned np = 0;
         for (unsigned i = 0; i <= n_buses; i++) {
             pf[np++] = (struct pollfd){.fd = sfd[i], .events = POLLIN};
         }
         pf[np++] = (struct pollfd){.fd = ptm, .events = POLLIN};
-        if (poll(pf, np, timeout_ms) < 0 && errno != EINTR) {
+        if (ppoll(pf, np, &wait_ts, NULL) < 0 && errno != EINTR) {
             rc = 1;
             break;
         }
@@ -314,22 +314,31 @@ int main(int argc, char **argv)
                     fputc('\n', stderr);
                 }
                 for (ssize_t k = 0; armed && k < n; k++) {
-                    /* QEMU hands over a frame's bytes tens of µs apart (no baud timing): a
-                     * byte that comes within JOIN_NS of the wire going idle continues the
-                     * frame back to back; frames are >= the 1.75 ms silence apart. */
-                    uint64_t start = (t < wire_free[b] + JOIN_NS) ? wire_free[b] : t;
+                    /* QEMU hands a frame's bytes over tens of µs to ms apart (no baud
+                     * timing, and the host is shared), so gaps say nothing about frame
+                     * ends. The firmware only sends 8-byte FC03 requests: each request's
+                     * first byte starts on arrival (or when the wire is free), the other
+                     * seven follow it back to back. */
+                    uint64_t start = wire_free[b];
+                    if (req_pos[b] == 0 && t > start) {
+                        start = t;
+                    }
+                    req_pos[b] = (req_pos[b] + 1u) % 8u;
                     wire_free[b] = start + bus[b].char_ns;
                     encsim_master_byte(&bus[b], buf[k], wire_free[b]);
                     bus_bytes_in++;
                 }
             }
-            /* Only close a short frame once no continuation can still come (JOIN_NS). */
-            encsim_advance(&bus[b], t > JOIN_NS ? t - JOIN_NS : 0);
+            /* A reply goes to QEMU whole once its first byte is due: the emulated USART
+             * takes one byte per read of DR anyway, and fewer wake-ups leave the shared
+             * CPU to QEMU. (No encsim_advance: requests are framed by length above.) */
             uint8_t rb;
             uint64_t rt;
             size_t m = 0;
-            while (m < sizeof buf && encsim_take_reply(&bus[b], t, &rb, &rt)) {
+            uint64_t horizon = t;
+            while (m < sizeof buf && encsim_take_reply(&bus[b], horizon, &rb, &rt)) {
                 buf[m++] = rb;
+                horizon = t + ENCSIM_MAX_FRAME * bus[b].char_ns;
             }
             if (m > 0) {
                 if (getenv("AIREXO_BRIDGE_TRACE")) {

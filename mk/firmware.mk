@@ -15,14 +15,12 @@ firmware-flash: firmware-arm
 
 TEST_PREREQS += firmware-arm
 
-# The QEMU bridge, built on its own (hil_sim/qemu/CMakeLists.txt builds the core and the
-# sim world it needs) so it does not depend on hil_sim/CMakeLists.txt listing it.
+# The QEMU bridge on its own (hil_sim/qemu/CMakeLists.txt then builds the core and the sim
+# world it needs). `make native` also builds it (build/hil_sim/qemu/), which the test uses.
 .PHONY: qemu-bridge
 qemu-bridge:
 	cmake -S hil_sim/qemu -B $(BUILD)/qemu-bridge -G Ninja >/dev/null
 	cmake --build $(BUILD)/qemu-bridge
-
-TEST_PREREQS += qemu-bridge
 
 # Offline PlatformIO build (env "offline"): PLATFORMIO_CORE_DIR inside build/, tool-scons
 # made from pip's SCons by firmware/pio/setup_core.py, the local platform and the

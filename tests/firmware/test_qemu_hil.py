@@ -24,7 +24,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 BUILD = ROOT / "build"
 ELF = BUILD / "stm32f405-generic" / "airexo.elf"
-BRIDGES = [BUILD / "qemu-bridge" / "airexo-qemu-bridge", BUILD / "hil_sim" / "qemu" / "airexo-qemu-bridge"]
+# The native build (`make native`) builds the bridge; `make qemu-bridge` builds it on its own.
+BRIDGES = [BUILD / "hil_sim" / "qemu" / "airexo-qemu-bridge", BUILD / "qemu-bridge" / "airexo-qemu-bridge"]
 HOST = [sys.executable, "-m", "airexo_host.cli"]
 
 SEED = 7
@@ -43,10 +44,10 @@ def _build() -> Path:
     for b in BRIDGES:
         if b.exists():
             return b
-    subprocess.run(["cmake", "-S", str(ROOT / "hil_sim/qemu"), "-B", str(BRIDGES[0].parent)], check=True,
+    subprocess.run(["cmake", "-S", str(ROOT / "hil_sim/qemu"), "-B", str(BRIDGES[1].parent)], check=True,
                    stdout=subprocess.DEVNULL)
-    subprocess.run(["cmake", "--build", str(BRIDGES[0].parent)], check=True)
-    return BRIDGES[0]
+    subprocess.run(["cmake", "--build", str(BRIDGES[1].parent)], check=True)
+    return BRIDGES[1]
 
 
 @pytest.fixture(scope="module")

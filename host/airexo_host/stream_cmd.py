@@ -179,6 +179,10 @@ def run(args: argparse.Namespace) -> int:
             reader.connect(timeout=args.connect_timeout)
         except NoDeviceError as exc:
             raise CliError(str(exc)) from None
+        except TransportError as exc:
+            if reader.frames == 0:
+                raise CliError(str(exc)) from None
+            failure = str(exc)  # it spoke, then went away: report what was received
         if reader.info is not None:
             print(reader.info.describe(), file=sys.stderr)
         elif transport.writable:
@@ -186,7 +190,7 @@ def run(args: argparse.Namespace) -> int:
         t_start = time.monotonic()
         end = None if args.seconds is None else t_start + args.seconds
         next_line = t_start
-        while end is None or time.monotonic() < end:
+        while not failure and (end is None or time.monotonic() < end):
             try:
                 samples = reader.poll(0.05)
             except TransportError as exc:

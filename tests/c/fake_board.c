@@ -24,6 +24,7 @@ void fb_reset(uint32_t t0)
     fb.led = -1;
     for (unsigned i = 0; i < AX_MAX_BUSES; i++) {
         fb.bus[i].exists = true;
+        fb.bus[i].tx_end = t0; /* the line has been idle since t0 (the clock may be near its wrap) */
     }
 }
 

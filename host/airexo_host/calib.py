@@ -267,23 +267,39 @@ class CalibratedMap:
         self.g_w_closed = np.array([g.width_closed for g in cal.grippers])
         self.g_arms = [g.arm for g in cal.grippers]
 
-    def unclipped(self, deg: np.ndarray) -> np.ndarray:
-        """Eq. 1 before the clip: (N, 16) encoder degrees -> (N, nq) rad."""
+    def unclipped(self, deg: np.ndarray, near: np.ndarray | None = None) -> np.ndarray:
+        """Eq. 1 before the clip: (N, 16) encoder degrees -> (N, nq) rad.
+
+        Of the turns, the one nearest ``near`` (nq,) — the previous value of a tracked stream —
+        else nearest the middle of the joint's range."""
         p = np.asarray(deg, dtype=np.float64)[..., self.slots]
         q = self.q_c + self.k * np.radians(circ_deg(p - self.p_c))
-        # choose the turn nearest the middle of the joint's range
-        q = q + self.period * np.round((self.mid - q) / self.period)
+        ref = self.mid if near is None else np.where(np.isfinite(near), near, self.mid)
+        q = q + self.period * np.round((ref - q) / self.period)
+        return np.where(self.fixed_mask, self.fixed_q, q)
+
+    def track(self, deg: np.ndarray, near: np.ndarray | None = None) -> np.ndarray:
+        """A time-ordered batch (N, 16) -> continuous (N, nq) rad, unclipped: each sample takes
+        the turn nearest the one before, so a joint whose range is a turn or more (UR5: +-360°)
+        or a reading in the ambiguous gap of a joint near a full turn (Rizon 4 joint 6) follows
+        its real motion. The first sample takes the turn nearest ``near`` (else mid-range)."""
+        deg = np.atleast_2d(np.asarray(deg, dtype=np.float64))
+        d = np.radians(circ_deg(deg[:, self.slots] - self.p_c))
+        q = self.q_c + self.k * np.unwrap(d, axis=0, period=2 * np.pi)  # the encoder's turns, continuous
+        ref = self.mid if near is None else np.where(np.isfinite(near), near, self.mid)
+        q = q + self.period * np.round((ref - q[:1]) / self.period)
         return np.where(self.fixed_mask, self.fixed_q, q)
 
     def joints(
-        self, deg: np.ndarray, valid: np.ndarray | None = None
+        self, deg: np.ndarray, valid: np.ndarray | None = None, near: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(targets (N, nq) rad, clipped (N, nq) bool, ok (N, nq) bool).
 
         ``ok`` is False for a joint whose encoder is not a valid fresh reading (``valid`` per
-        slot) or not a finite number: its target is then meaningless and must not be sent."""
+        slot) or not a finite number: its target is then meaningless and must not be sent.
+        ``near``: see ``unclipped`` (a stream's previous unclipped value)."""
         deg = np.asarray(deg, dtype=np.float64)
-        q = self.unclipped(deg)
+        q = self.unclipped(deg, near)
         finite = np.isfinite(q)
         ok = finite if valid is None else finite & np.asarray(valid, bool)[..., self.slots]
         ok = ok | self.fixed_mask

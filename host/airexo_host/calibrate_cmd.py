@@ -306,9 +306,11 @@ def _report_truth(
     k: np.ndarray,
 ) -> None:
     """Over the rest of the capture: the largest error against the sim's truth, in encoder counts."""
-    from airexo_host.calib import ENCODER_COUNT_DEG
+    from airexo_host.calib import ENCODER_COUNT_DEG, circ_deg
 
     ref = truth[window[0].seq]
+    near = np.full(len(slots), np.nan)
+    prev_want: np.ndarray | None = None
     worst = 0.0
     n = 0
     for s in [*rest, *reader.samples_iter()]:
@@ -317,9 +319,14 @@ def _report_truth(
             continue
         ok = cal_map.joints(s.degrees, s.valid)[2]
         want = truth_joints(t, ref, q_pose, slots, k)
+        if prev_want is not None:  # the sim's joints move continuously: unwrap them as the map does
+            want = prev_want + np.radians(circ_deg(np.degrees(want - prev_want)))
+        prev_want = want
+        got = cal_map.unclipped(s.degrees, near)
+        near = np.where(ok, got, near)
         good = ok & np.isfinite(want) & ~cal_map.fixed_mask
         if good.any():
-            err = np.degrees(np.abs(cal_map.unclipped(s.degrees) - want))[good]
+            err = np.degrees(np.abs(got - want))[good]
             worst = max(worst, float(err.max()))
             n += 1
     print(

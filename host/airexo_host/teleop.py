@@ -106,6 +106,7 @@ class Teleop:
         self.last_cmd: Command | None = None
         self.last_target: np.ndarray | None = None
         self.widths: dict[str, float] = {}
+        self._near: np.ndarray | None = None
 
     # ---- start ---------------------------------------------------------------------------------------
     def wait_for_encoders(self, poll: Callable[[], list[Any]]) -> None:
@@ -179,7 +180,9 @@ class Teleop:
         elif np.any(now - self.enc.t_ok[slots] > self.cfg.stall_s):
             cmd = self.safety.hold(Hold.STALL)
         else:
-            target, _, ok = self.map.joints(self.enc.deg)
+            # follow each joint's turns from cycle to cycle (a joint near or beyond a full turn)
+            self._near = self.map.unclipped(self.enc.deg, self._near)
+            target, _, ok = self.map.joints(self.enc.deg, near=self._near)
             self.last_target = target
             assert self.safety.last is not None
             max_step = None
@@ -195,6 +198,8 @@ class Teleop:
                 self.stats.clamped += 1
         if cmd.hold & (Hold.FAULT | Hold.STALL):
             self.ramping = True  # after a hold the exoskeleton may be far away: come back slowly
+        if cmd.hold & Hold.STALL:
+            self._near = None  # a joint may have turned any amount meanwhile: resolve it afresh
         if len(self.map.g_slots):
             widths = self.map.gripper_widths(self.enc.deg)
             fresh = now - self.enc.t_ok[self.map.g_slots] <= self.cfg.stall_s

@@ -237,3 +237,22 @@ def test_direction_and_offset_search():
     deg[:7] = p
     off = search_offsets(deg, q_robot, np.arange(7), np.ones(7))
     np.testing.assert_allclose(np.cos(off - mount), 1.0, atol=1e-12)  # the same angle mod 2 pi
+
+
+def test_tracking_follows_a_joint_through_a_full_turn():
+    """UR5 joints span +-360°: a single-turn reading is ambiguous, the tracked stream is not."""
+    lo, hi = np.full(7, -2 * np.pi), np.full(7, 2 * np.pi)
+    m = make_cal(np.zeros(7), np.zeros(7), np.ones(7)).compile(lo, hi)
+    q = np.linspace(0, np.radians(500), 300)  # one joint turns 500° in small steps
+    deg = np.zeros((300, 16))
+    deg[:, 0] = np.degrees(q) % 360
+    np.testing.assert_allclose(m.track(deg)[:, 0], q, atol=1e-9)
+    # sample by sample with the previous value as `near`, as teleop does
+    near = None
+    out = []
+    for d in deg:
+        near = m.unclipped(d, near)
+        out.append(near[0])
+    np.testing.assert_allclose(out, q, atol=1e-9)
+    # without tracking the same reading has one answer only: 500° reads as 140°
+    assert np.degrees(m.unclipped(deg[-1])[0]) == pytest.approx(140.0)

@@ -18,6 +18,8 @@ from .clock import ClockMap, Exchange
 from .transport import Transport, TransportError
 
 _SLOTS = np.arange(P.NUM_ENCODERS)
+# A SAMPLE on the wire: header + payload + CRC, one COBS overhead byte, the delimiter.
+SAMPLE_WIRE_LEN = P.HEADER_LEN + P.SAMPLE_LEN + P.CRC_LEN + 2
 
 
 class NoDeviceError(TransportError):
@@ -329,7 +331,7 @@ class StreamReader:
         self._t_last_host = t_done
         if self.clock.synced:
             s.t_host = self.clock.to_host(s.t_mcu_us)
-            lat = t_done - s.t_host - self.t.wire_time_s(98)
+            lat = t_done - s.t_host - self.t.wire_time_s(SAMPLE_WIRE_LEN)
             if len(self.latency_s) < self._latency_keep:
                 self.latency_s.append(lat)
         return True

@@ -44,6 +44,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--capture", metavar="FILE", help="save the raw byte stream (for --replay FILE)")
     p.add_argument("--replay-rate", type=float, metavar="BYTES_PER_S", help="pace a replay")
     p.add_argument("--connect-timeout", type=float, default=2.0, help=argparse.SUPPRESS)
+    from .view import add_view_arguments  # light: rerun itself is imported when a view opens
+
+    add_view_arguments(p)
     g = p.add_argument_group("simulator (used when no --port/--can/--replay is given)")
     for opt, _flag, typ, help_text in SIM_OPTIONS:
         g.add_argument(opt, type=typ, default=None, help=help_text)
@@ -161,6 +164,7 @@ def run(args: argparse.Namespace) -> int:
     tty = sys.stderr.isatty()
     out = sys.stdout
     reader: StreamReader | None = None
+    view = None
     failure: str | None = None
     old_term = signal.getsignal(signal.SIGTERM)
 
@@ -187,6 +191,9 @@ def run(args: argparse.Namespace) -> int:
             print(reader.info.describe(), file=sys.stderr)
         elif transport.writable:
             print("device info not received (device answers, but not to GET_INFO)", file=sys.stderr)
+        from .view import open_view
+
+        view = open_view(args)
         t_start = time.monotonic()
         end = None if args.seconds is None else t_start + args.seconds
         next_line = t_start
@@ -196,6 +203,9 @@ def run(args: argparse.Namespace) -> int:
             except TransportError as exc:
                 failure = str(exc)
                 break
+            if view is not None:
+                for s in samples:
+                    view.log_sample(s, reader)
             if args.json and samples:
                 for s in samples:
                     out.write(
@@ -227,6 +237,8 @@ def run(args: argparse.Namespace) -> int:
         pass  # Ctrl-C / SIGTERM: a normal end, the summary follows
     finally:
         signal.signal(signal.SIGTERM, old_term)
+        if view is not None:
+            view.close()
         transport.close()
         if capture is not None:
             capture.close()

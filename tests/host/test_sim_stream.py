@@ -198,6 +198,12 @@ def test_no_faulty_reading_is_ever_ok(sim: Path, tmp_path: Path) -> None:
     got, reader = replay_samples(f["cap"])
     truth = {int(row["seq"]): row for row in csv.DictReader(f["truth"].open())}
     assert len(got) == 1500 and reader.dropped == 0
+    # Every transaction the sim corrupted detectably (bit errors included) is a fault reading on the
+    # host, slot by slot, and nothing else is (hil_sim/README.md: the 'detectable' identity).
+    report = json.loads(f["report"].read_text())
+    faulty = reader.status_counts[:, P.Status.TIMEOUT : P.Status.TRUNCATED + 1].sum(axis=1)
+    assert faulty.tolist() == report["injected"]["detectable"]
+    assert sum(report["injected"]["bit_error"]) > 10
     faults = 0
     for s in got:
         row = truth[s.seq]

@@ -692,6 +692,84 @@ static void test_health_period_and_empty_config(void)
     CHECK_EQ(fb.bus[0].requests + fb.bus[1].requests, r0); /* no slot: the buses stay quiet */
 }
 
+static void test_clock_wrap(void)
+{
+    fb_reset(0xFFFFFFFFu - 100000u); /* the u32 microsecond clock wraps after 0.1 s */
+    fb_add_slaves(0, 1, 8, AX_PROFILE_AIREXO, 100);
+    fb_add_slaves(1, 1, 8, AX_PROFILE_AIREXO, 200);
+    device_init();
+    fb_run_for(400000);
+    fb_collect();
+    int n = fb_count(AX_MSG_SAMPLE);
+    CHECK(n >= 14);
+    struct ax_sample a, b;
+    for (int k = 1; k < n; k++) {
+        CHECK(sample_at(fb_find(AX_MSG_SAMPLE, k - 1), &a));
+        CHECK(sample_at(fb_find(AX_MSG_SAMPLE, k), &b));
+        uint32_t dt = b.t_us - a.t_us; /* modulo 2^32 */
+        CHECK(dt >= 8 * 3075 - 10 && dt <= 8 * 3075 + 80);
+        for (unsigned i = 0; i < 16; i++) {
+            CHECK_EQ(b.status[i], AX_ST_OK);
+            CHECK(b.age_us[i] < 8 * 3075);
+        }
+    }
+    CHECK(b.t_us < 400000u); /* it did wrap */
+}
+
+static void test_missing_bus_at_power_up(void)
+{
+    fb_reset(T0);
+    fb_add_slaves(0, 1, 8, AX_PROFILE_AIREXO, 100);
+    fb.bus[1].exists = false; /* a board with one RS-485 port */
+    device_init();
+    fb_run_for(100000);
+    fb_collect();
+    CHECK_EQ(fb_out.frame[0].type, AX_MSG_DEVICE_INFO);
+    CHECK_EQ(fb_out.frame[1].type, AX_MSG_ERROR);
+    struct ax_error e;
+    CHECK(ax_error_decode(fb_out.frame[1].payload, fb_out.frame[1].len, &e));
+    CHECK_EQ(e.code, AX_ERR_BUS);
+    CHECK_STR(e.text, "bus 2: board cannot open it at 115200 baud");
+    CHECK_EQ(fb.led, BOARD_LED_CONFIG_ERROR);
+    struct ax_sample s;
+    CHECK(last_sample(&s));
+    for (unsigned i = 0; i < 16; i++) {
+        CHECK_EQ(s.status[i], i < 8 ? AX_ST_OK : AX_ST_TIMEOUT); /* the right arm is flagged, the left works */
+    }
+    /* a configuration that fits the board clears the error */
+    struct ax_config c = default_cfg();
+    c.n_buses = 1;
+    c.n_encoders = 8;
+    send_config(&c);
+    fb_run_for(50000);
+    CHECK_EQ(fb.led, BOARD_LED_STREAMING);
+}
+
+static void test_reply_queue_overflow_counted(void)
+{
+    boot();
+    fb_run_for(1000);
+    fb.host_space = 0;
+    for (uint32_t k = 0; k < 7; k++) {
+        uint8_t p[4];
+        ax_put_u32(p, k);
+        fb_send(AX_CMD_PING, p, 4);
+    }
+    fb_run_for(1000);
+    fb.host_space = 4096;
+    fb_clear_out();
+    fb_run_for(1000);
+    fb_collect();
+    CHECK_EQ(fb_count(AX_MSG_PONG), 4); /* the queue holds 4 replies */
+    struct ax_pong po;
+    CHECK(ax_pong_decode(fb_out.frame[fb_find(AX_MSG_PONG, 0)].payload, AX_PONG_LEN, &po));
+    CHECK_EQ(po.token, 0); /* oldest first */
+    struct ax_health h;
+    uint32_t lost = 0;
+    CHECK(get_health(&h, &lost));
+    CHECK_EQ(lost, 3);
+}
+
 int main(void)
 {
     test_boot_and_stream();
@@ -707,5 +785,8 @@ int main(void)
     test_seq_gap_equals_drops();
     test_can_output();
     test_health_period_and_empty_config();
+    test_clock_wrap();
+    test_missing_bus_at_power_up();
+    test_reply_queue_overflow_counted();
     return check_report("device");
 }

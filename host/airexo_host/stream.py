@@ -249,6 +249,11 @@ class StreamReader:
                 break
         if self.frames == 0:
             rej = sum(self.decoder.rejects.values())
+            if self.t.eof:
+                raise NoDeviceError(
+                    f"{self.t.name} holds no AirExo frames ({self.decoder.bytes_in} bytes, "
+                    f"{rej} bad frames): give a capture from `airexo-host stream --capture FILE`"
+                )
             raise NoDeviceError(
                 f"no AirExo device answered on {self.t.name} within {timeout:g} s "
                 f"({self.decoder.bytes_in} bytes, {rej} bad frames): check the port, cable and baud"

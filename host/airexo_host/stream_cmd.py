@@ -243,7 +243,8 @@ def run(args: argparse.Namespace) -> int:
         if capture is not None:
             capture.close()
     elapsed = time.monotonic() - t_start
-    assert reader is not None
+    if reader is None:
+        return 130  # interrupted while opening: nothing was read
     line = _status_line(reader, elapsed)
     sys.stderr.write(("\r" + line + "\033[K\n") if tty else (line + "\n"))
     if failure:

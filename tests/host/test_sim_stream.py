@@ -299,3 +299,41 @@ def test_a_port_that_does_not_speak_the_protocol_exits_2_within_2_s(garbage: boo
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "no AirExo device answered" in lines[0], r.stderr
     assert took < 4.0  # 2 s wait + interpreter start
+
+
+def test_ctrl_c_ends_cleanly_with_the_summary(sim: Path) -> None:
+    import signal
+
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import sys; from airexo_host.cli import main; sys.exit(main())",
+            "stream",
+            "--summary-json",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert p.stderr is not None
+    first = p.stderr.readline()  # the device info line: streaming has begun
+    assert "hil-sim" in first
+    time.sleep(0.5)
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=10)
+    assert p.returncode == 0, err
+    summary = json.loads(out.splitlines()[-1])
+    assert summary["samples"] > 0 and summary["dropped"] == 0
+    assert summary["sim_injected_seq"] == summary["last_seq"]
+
+
+def test_a_file_that_is_not_a_capture_is_one_line_and_exit_2(tmp_path: Path) -> None:
+    f = tmp_path / "noise.bin"
+    f.write_bytes(bytes(range(256)) * 20)
+    r = stream("--replay", str(f))
+    assert r.returncode == 2
+    assert r.stderr.strip().splitlines() == [
+        f"airexo-host stream: error: {f} holds no AirExo frames (5120 bytes, 20 bad frames): "
+        "give a capture from `airexo-host stream --capture FILE`"
+    ]

@@ -51,7 +51,11 @@ class SimTransport(SerialTransport):
         errlog = open(Path(self._tmp.name) / "stderr.txt", "wb")
         cmd = [str(binary), "--realtime", *self.sim_args, "--report", str(report)]
         try:
-            self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=errlog, stdin=subprocess.DEVNULL)
+            # Own session: a Ctrl-C at the terminal reaches the host only, which then stops the sim
+            # itself after the last sample, so the report matches what was decoded.
+            self.proc = subprocess.Popen(
+                cmd, stdout=subprocess.PIPE, stderr=errlog, stdin=subprocess.DEVNULL, start_new_session=True
+            )
         except OSError as exc:
             errlog.close()
             raise TransportError(f"simulator {binary} cannot be started: {exc.strerror}") from None

@@ -170,9 +170,7 @@ static void poll_bus(struct ax_buses *b, uint8_t i, uint32_t now)
         enum ax_status st = mb_classify(bus->rx, whole ? bus->rx_want : bus->rx_len, enc->id,
                                         mb_profile_get(enc->profile), &angle, &exc);
         finish_attempt(b, bus, st, angle, exc, now);
-        if (bus->phase == AX_BUS_SILENCE && bus->silence_us == 0) {
-            poll_bus(b, i, now); /* a zero gap (tests only: config refuses it) goes on at once */
-        }
+        /* the next request waits silence_us (>= 4 us, config refuses less) from now */
     }
 }
 

@@ -58,9 +58,9 @@ $(TARGET).bin: $(TARGET).elf
 $(TARGET).hex: $(TARGET).elf
 	$(OBJCOPY) -O ihex $< $@
 
-size: $(TARGET).elf
+size: $(TARGET).elf $(TARGET).bin
 	@$(SIZE) $<
-	@$(PYTHON) $(PORT)/size_report.py $(SIZE) $<
+	@$(PYTHON) $(PORT)/size_report.py $(SIZE) $(TARGET).elf $(TARGET).bin
 
 stack: $(TARGET).elf
 	@$(PYTHON) $(PORT)/stack_report.py $(STACK_SIZE) $(OBJS:.o=.ci)

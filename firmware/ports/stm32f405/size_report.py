@@ -1,36 +1,34 @@
 #!/usr/bin/env python3
 """Print the image's flash and RAM use against issue 4's budgets; exit 1 when over.
 
-usage: size_report.py ARM_SIZE_TOOL ELF
-Flash = every loaded section in flash plus the .data initialisers; RAM = .data, .bss and
-the reserved stack (the linker script places the stack in RAM as a section of its own).
+usage: size_report.py ARM_SIZE_TOOL ELF BIN
+Flash = the flash image's extent (the BIN: every loaded section, the .data initialisers and
+the alignment gaps between them); RAM = .data, .bss and the reserved stack (the linker
+script places the stack in RAM as a section of its own).
 """
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
 FLASH_BUDGET = 32 * 1024
 RAM_BUDGET = 16 * 1024
-FLASH_BASE, FLASH_END = 0x0800_0000, 0x0810_0000
 RAM_BASE, RAM_END = 0x2000_0000, 0x2002_0000
 
 
-def main(size_tool: str, elf: str) -> int:
+def main(size_tool: str, elf: str, binary: str) -> int:
     out = subprocess.run([size_tool, "-A", elf], check=True, capture_output=True, text=True).stdout
-    flash = ram = stack = 0
+    flash = os.path.getsize(binary)
+    ram = stack = 0
     for line in out.splitlines():
         parts = line.split()
         if len(parts) != 3 or not parts[1].isdigit():
             continue
         name, size, addr = parts[0], int(parts[1]), int(parts[2])
-        if FLASH_BASE <= addr < FLASH_END:
-            flash += size
-        elif RAM_BASE <= addr < RAM_END:
+        if RAM_BASE <= addr < RAM_END:
             ram += size
-            if name == ".data":
-                flash += size  # its initial values are stored in flash
             if name == ".stack":
                 stack = size
     ok = flash <= FLASH_BUDGET and ram <= RAM_BUDGET
@@ -43,4 +41,4 @@ def main(size_tool: str, elf: str) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1], sys.argv[2]))
+    sys.exit(main(sys.argv[1], sys.argv[2], sys.argv[3]))

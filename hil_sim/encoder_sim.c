@@ -39,6 +39,8 @@ bool encsim_add_slave(struct encsim_bus *bus, uint8_t id, uint8_t profile, uint8
     return true;
 }
 
+void encsim_set_timeout(struct encsim_bus *bus, uint64_t timeout_ns) { bus->timeout_ns = timeout_ns; }
+
 uint64_t encsim_txn_ns(uint32_t baud, uint8_t profile)
 {
     const unsigned reply = (profile == AX_PROFILE_BRT) ? 9u : 7u;
@@ -124,9 +126,10 @@ static void process_frame(struct encsim_bus *bus, uint64_t t_end, uint64_t t_det
     const int clean_slot = slot_of_id(bus, bus->req_clean[0]);
     if (memcmp(bus->req, bus->req_clean, len) != 0 && clean_slot >= 0) {
         /* The request this slot was meant to get was flipped on the line. */
-        faults_count(f, FAULT_BIT_ERROR_REQUEST, (unsigned)clean_slot);
-        faults_count(f, FAULT_BIT_ERROR, (unsigned)clean_slot);
-        faults_count(f, FAULT_DETECTABLE, (unsigned)clean_slot);
+        const uint64_t settle = t_end + bus->timeout_ns;
+        faults_count(f, FAULT_BIT_ERROR_REQUEST, (unsigned)clean_slot, settle);
+        faults_count(f, FAULT_BIT_ERROR, (unsigned)clean_slot, settle);
+        faults_count(f, FAULT_DETECTABLE, (unsigned)clean_slot, settle);
     }
     const uint8_t *q = bus->req;
     if (bus->req_overflow || len < 4u || mb_crc16(q, len - 2u) != (uint16_t)(q[len - 2u] | (q[len - 1u] << 8))) {
@@ -196,17 +199,20 @@ static void process_frame(struct encsim_bus *bus, uint64_t t_end, uint64_t t_det
     case FAULT_EXCEPTION: rlen = build_exception(r, s->id, fc, EXC_DEVICE_FAILURE); break;
     default: break;
     }
-    if (fault != FAULT_NONE) {
-        faults_count(f, fault, s->slot);
-        if (fault != FAULT_STUCK) {
-            faults_count(f, FAULT_DETECTABLE, s->slot);
-        }
-    }
     record_capture(bus, s->slot, t_end, truth, (uint16_t)(value & 0x0FFFu), fault);
     bus->reply_len = rlen;
     bus->reply_pos = 0;
     const uint64_t t0 = t_end + bus->latency_ns;
     bus->reply_t0 = t0 > t_detect ? t0 : t_detect;
+    if (fault != FAULT_NONE) {
+        const uint64_t settle = (fault == FAULT_NO_REPLY || fault == FAULT_TRUNCATED)
+                                    ? t_end + bus->timeout_ns
+                                    : bus->reply_t0 + (uint64_t)rlen * bus->char_ns;
+        faults_count(f, fault, s->slot, settle);
+        if (fault != FAULT_STUCK) {
+            faults_count(f, FAULT_DETECTABLE, s->slot, settle);
+        }
+    }
     bus->reply_slot = s->slot;
     bus->reply_corrupted = false;
     if (rlen > 0) {
@@ -291,12 +297,15 @@ bool encsim_take_reply(struct encsim_bus *bus, uint64_t now_ns, uint8_t *byte, u
     const uint8_t got = faults_line_byte(bus->faults, &bus->line_to_master, slot, sent);
     if (got != sent && !bus->reply_corrupted) {
         bus->reply_corrupted = true;
-        faults_count(bus->faults, FAULT_BIT_ERROR_REPLY, slot);
-        faults_count(bus->faults, FAULT_BIT_ERROR, slot);
         struct encsim_capture *c = &bus->history[slot][(bus->history_n[slot] - 1u) % ENCSIM_HISTORY];
+        /* A flipped length byte can make the master wait for more: the later of the two. */
+        const uint64_t end = bus->reply_t0 + (uint64_t)bus->reply_len * bus->char_ns;
+        const uint64_t settle = c->fault == FAULT_TRUNCATED ? c->t_ns + bus->timeout_ns : end;
+        faults_count(bus->faults, FAULT_BIT_ERROR_REPLY, slot, settle);
+        faults_count(bus->faults, FAULT_BIT_ERROR, slot, settle);
         c->corrupted = true;
         if (c->fault == FAULT_NONE || c->fault == FAULT_STUCK) {
-            faults_count(bus->faults, FAULT_DETECTABLE, slot); /* not already counted */
+            faults_count(bus->faults, FAULT_DETECTABLE, slot, settle); /* not already counted */
         }
     }
     bus->last_activity_ns = t;

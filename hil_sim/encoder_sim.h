@@ -59,6 +59,7 @@ struct encsim_bus {
     uint32_t baud;
     uint64_t char_ns; /* 10 bit times */
     uint64_t latency_ns;
+    uint64_t timeout_ns; /* master's reply timeout (settles silent/short attempts); 0: at once */
     unsigned n_slaves;
     struct encsim_slave slave[AX_NUM_ENCODERS];
     const struct motion *motion;
@@ -93,6 +94,10 @@ struct encsim_bus {
 void encsim_init(struct encsim_bus *bus, uint32_t baud, uint64_t latency_ns, const struct motion *m,
                  struct faults *f);
 bool encsim_add_slave(struct encsim_bus *bus, uint8_t id, uint8_t profile, uint8_t slot);
+
+/* The master's reply timeout, from the end of a request, in world ns: an injection that
+ * leaves the master waiting (no_reply, truncated, flipped request) settles after it. */
+void encsim_set_timeout(struct encsim_bus *bus, uint64_t timeout_ns);
 
 void encsim_master_byte(struct encsim_bus *bus, uint8_t byte, uint64_t t_end_ns);
 

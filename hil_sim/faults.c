@@ -149,9 +149,45 @@ uint8_t faults_line_byte(struct faults *f, struct bitline *line, unsigned slot, 
     return byte;
 }
 
-void faults_count(struct faults *f, int kind, unsigned slot)
+void faults_count(struct faults *f, int kind, unsigned slot, uint64_t settle_ns)
 {
-    if (kind >= 0 && kind < FAULT_COUNTERS && slot < AX_NUM_ENCODERS) {
-        f->injected[kind][slot]++;
+    if (kind < 0 || kind >= FAULT_COUNTERS || slot >= AX_NUM_ENCODERS) {
+        return;
+    }
+    f->injected[kind][slot]++;
+    if (f->pend_n == FAULT_PENDING) {
+        /* Cannot happen with one attempt in flight per bus; if it did, settle the oldest
+         * early rather than lose it. */
+        f->settled[f->pend[0].kind][f->pend[0].slot]++;
+        memmove(&f->pend[0], &f->pend[1], (FAULT_PENDING - 1u) * sizeof f->pend[0]);
+        f->pend_n--;
+    }
+    f->pend[f->pend_n].t_ns = settle_ns;
+    f->pend[f->pend_n].kind = (uint8_t)kind;
+    f->pend[f->pend_n].slot = (uint8_t)slot;
+    f->pend_n++;
+}
+
+void faults_settle(struct faults *f, uint64_t now_ns)
+{
+    unsigned keep = 0;
+    for (unsigned i = 0; i < f->pend_n; i++) {
+        if (f->pend[i].t_ns < now_ns) {
+            f->settled[f->pend[i].kind][f->pend[i].slot]++;
+        } else {
+            f->pend[keep++] = f->pend[i];
+        }
+    }
+    f->pend_n = keep;
+}
+
+void faults_settled_upto(struct faults *f, uint64_t now_ns, fault_counts out)
+{
+    faults_settle(f, now_ns);
+    memcpy(out, f->settled, sizeof(fault_counts));
+    for (unsigned i = 0; i < f->pend_n; i++) {
+        if (f->pend[i].t_ns == now_ns) {
+            out[f->pend[i].kind][f->pend[i].slot]++;
+        }
     }
 }

@@ -46,11 +46,24 @@ enum fault_kind {
 
 typedef uint32_t fault_counts[FAULT_COUNTERS][AX_NUM_ENCODERS];
 
+#define FAULT_PENDING 64u
+
+/* An injection not yet visible to the master: it settles when the master can first have
+ * finished that attempt (reply end, or request end + its timeout). */
+struct fault_pending {
+    uint64_t t_ns;
+    uint8_t kind;
+    uint8_t slot;
+};
+
 struct faults {
     double rate[FAULT_SPEC_KINDS][AX_NUM_ENCODERS];
     struct rng rng;
     bool enabled; /* off until the world is configured, so set-up traffic is not hit */
-    fault_counts injected;
+    fault_counts injected; /* every injection, counted when it is made */
+    fault_counts settled;  /* those whose attempt the master can have finished by now */
+    struct fault_pending pend[FAULT_PENDING];
+    unsigned pend_n;
 };
 
 /* One direction of one line: the exponential "hazard" left before the next bit flip. */
@@ -73,6 +86,17 @@ uint32_t faults_uniform(struct faults *f, uint32_t lo, uint32_t hi);
 /* Pass one byte through a line with slot's bit error rate; returns the (maybe flipped) byte. */
 uint8_t faults_line_byte(struct faults *f, struct bitline *line, unsigned slot, uint8_t byte);
 
-void faults_count(struct faults *f, int kind, unsigned slot);
+/* Counts an injection now; it settles at settle_ns (see faults_settle). */
+void faults_count(struct faults *f, int kind, unsigned slot, uint64_t settle_ns);
+
+/* Moves every injection whose settle time is < now_ns into f->settled. */
+void faults_settle(struct faults *f, uint64_t now_ns);
+
+/* out = the injections settled by now_ns inclusive: what a report assembled at now_ns can
+ * show if the core finishes an attempt ending at now_ns before it assembles the report.
+ * A snapshot of this taken when a sample is emitted matches the statuses of that sample and
+ * the ones before: exact with one sample per sweep. (HEALTH assembled in the same pass as an
+ * attempt's end may or may not count it: between faults_settle(now) and this.) */
+void faults_settled_upto(struct faults *f, uint64_t now_ns, fault_counts out);
 
 #endif

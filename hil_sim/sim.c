@@ -68,6 +68,10 @@ static void world_build(const struct ax_config *cfg)
     for (unsigned i = 0; i < cfg->n_encoders && i < AX_NUM_ENCODERS; i++) {
         const struct ax_enc_cfg *e = &cfg->enc[i];
         if (e->bus < AX_MAX_BUSES && encsim_add_slave(&s->bus[e->bus], e->id, e->profile, (uint8_t)i)) {
+            /* The core declares TIMEOUT/TRUNCATED timeout_us (its clock) after the request;
+             * its clock is floored to us, so it can be up to 1 us early in world time. */
+            const double t_ns = (double)cfg->bus[e->bus].timeout_us * 1000.0 / (1.0 + s->opt.drift_ppm * 1e-6);
+            encsim_set_timeout(&s->bus[e->bus], t_ns > 1000.0 ? (uint64_t)t_ns - 1000u : 0u);
             g_slot_bus[i] = (int8_t)e->bus;
         }
     }
@@ -152,6 +156,9 @@ uint64_t sim_world_next_wake(void)
 static uint64_t world_next_event(void)
 {
     struct sim *s = &g_sim;
+    if (s->host_rx_count > 0u) {
+        return s->now_ns; /* host bytes waiting: a port wakes on their arrival */
+    }
     uint64_t t = UINT64_MAX;
     for (unsigned b = 0; b < AX_MAX_BUSES; b++) {
         const uint64_t a = uart_next_tx(&s->uart[b]);
@@ -384,7 +391,7 @@ static void snapshot(uint32_t seq)
 {
     struct sim_snapshot *sn = &g_sim.snap[g_sim.snap_n % SIM_SNAPSHOTS];
     sn->seq = seq;
-    memcpy(sn->injected, g_sim.faults.injected, sizeof sn->injected);
+    faults_settled_upto(&g_sim.faults, g_sim.now_ns, sn->injected);
     g_sim.snap_n++;
 }
 

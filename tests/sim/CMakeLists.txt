@@ -1,6 +1,6 @@
 # Simulator tests (ctest): virtual-time runs of the real core on the simulated board.
 foreach(t test_sim_clean test_sim_faults test_sim_determinism test_sim_config test_encoder_sim
-        test_sim_soak)
+        test_sim_soak test_sim_snapshots)
   add_executable(${t} ${t}.c)
   target_link_libraries(${t} PRIVATE airexo_sim)
   add_test(NAME sim.${t} COMMAND ${t})

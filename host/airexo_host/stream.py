@@ -115,6 +115,7 @@ class StreamReader:
             self.decoder = P.FrameDecoder()
             self.decoder._synced = transport.frame_aligned
             self._seq = Unwrapper(32)
+        self._seq_base = 0
         self._tmcu = Unwrapper(32)
         self.clock = clock or ClockMap()
         self.sync_clock = sync_clock and transport.writable
@@ -312,8 +313,10 @@ class StreamReader:
             self.duplicates += 1
             return False
         if self._seq.last is not None and d < 0:
-            # The sequence went back: the device restarted. Start counting afresh, times too.
+            # The sequence went back: the device restarted. Unwrap afresh (its clock restarted too) but
+            # keep seq increasing for consumers: the first sample after the reset follows the last one.
             self.resets += 1
+            self._seq_base = self._seq.last + self._seq_base + 1 - s.seq
             self._seq = Unwrapper(self._seq.mod.bit_length() - 1)
             self._tmcu = Unwrapper(32)
             self.clock.reset()
@@ -322,7 +325,7 @@ class StreamReader:
             d = 0
         elif d > 1:
             self.dropped += d - 1
-        s.seq = self._seq(s.seq)
+        s.seq = self._seq(s.seq) + self._seq_base
         s.t_mcu_us = self._tmcu(s.t_mcu_us)
         if self.first_seq is None:
             self.first_seq = s.seq

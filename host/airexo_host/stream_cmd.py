@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import signal
 import sys
 import time
@@ -95,6 +96,21 @@ def sim_injected_at(report: dict[str, Any] | None, last_seq: int | None) -> dict
     out["sim_injected"] = best["injected"] if best else report.get("injected")
     out["sim_injected_seq"] = best["seq"] if best else None
     return out
+
+
+def sample_json(s: Any) -> str:
+    """One sample as the --json line: angles only for OK slots (null otherwise), raw values kept."""
+    return json.dumps(
+        {
+            "seq": s.seq,
+            "t_mcu_us": s.t_mcu_us,
+            "t_host": None if math.isnan(s.t_host) else round(s.t_host, 6),
+            "deg": [round(float(d), 4) if ok else None for d, ok in zip(s.degrees, s.valid, strict=True)],
+            "raw": s.raw.tolist(),
+            "age_us": s.age_us.tolist(),
+            "status": s.status.tolist(),
+        }
+    )
 
 
 def _status_line(reader: Any, elapsed: float) -> str:
@@ -207,25 +223,13 @@ def run(args: argparse.Namespace) -> int:
                 for s in samples:
                     view.log_sample(s, reader)
             if args.json and samples:
-                for s in samples:
-                    out.write(
-                        json.dumps(
-                            {
-                                "seq": s.seq,
-                                "t_mcu_us": s.t_mcu_us,
-                                "t_host": None if math.isnan(s.t_host) else round(s.t_host, 6),
-                                # Only fresh, checked readings get an angle; the rest are null.
-                                "deg": [
-                                    round(float(d), 4) if ok else None
-                                    for d, ok in zip(s.degrees, s.valid, strict=True)
-                                ],
-                                "raw": s.raw.tolist(),
-                                "age_us": s.age_us.tolist(),
-                                "status": s.status.tolist(),
-                            }
-                        )
-                        + "\n"
-                    )
+                try:
+                    out.write("".join(sample_json(s) + "\n" for s in samples))
+                except BrokenPipeError:
+                    # The reader of stdout went away (e.g. `| head`): a normal end, no summary to write.
+                    os.dup2(os.open(os.devnull, os.O_WRONLY), out.fileno())
+                    args.summary_json = False
+                    break
             now = time.monotonic()
             if tty and now >= next_line:
                 sys.stderr.write("\r" + _status_line(reader, now - t_start) + "\033[K")

@@ -271,3 +271,17 @@ def test_sample_arrays_have_the_documented_dtypes() -> None:
     assert isinstance(s, P.Sample)
     assert s.raw.dtype == np.uint16 and s.age_us.dtype == np.uint16 and s.status.dtype == np.uint8
     assert s.raw.shape == s.age_us.shape == s.status.shape == (16,)
+
+
+@settings(max_examples=300)
+@given(st.sampled_from(sorted(P.MsgType)), st.binary(max_size=P.MAX_BODY - 6))
+def test_any_well_checksummed_body_decodes_or_is_a_protocol_error(t: P.MsgType, payload: bytes) -> None:
+    """Past the CRC, a payload of any content and length never raises anything but ProtocolError."""
+    head = bytes((P.PROTO_VERSION, int(t))) + payload
+    body = head + struct.pack("<I", zlib.crc32(head))
+    try:
+        m = P.decode_body(body)
+    except P.ProtocolError as exc:
+        assert exc.reason in P.REJECT_REASONS
+    else:
+        assert m.type == t

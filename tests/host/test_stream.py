@@ -52,7 +52,8 @@ def test_gaps_count_as_drops_and_a_restart_is_not_a_drop() -> None:
     dev.emit(sample(0, 5), sample(1, 105))  # device reset: seq starts again
     got = drain(r)
     assert r.resets == 1 and r.dropped == 6
-    assert [s.seq for s in got] == [0, 1]
+    assert [s.seq for s in got] == [21, 22]  # seq keeps increasing across the reset
+    assert [s.t_mcu_us for s in got] == [5, 105]  # the MCU's own (restarted) time
 
 
 def test_per_slot_status_counts_and_corrupt_frames() -> None:

@@ -27,9 +27,9 @@ needs_cross = pytest.mark.skipif(
 )
 
 
-def _make(build_dir: Path, board: str) -> str:
+def _make(build_dir: Path, board: str, *extra: str) -> str:
     out = subprocess.run(
-        ["make", "-C", str(FW), f"BOARD={board}", f"BUILD_DIR={build_dir}"],
+        ["make", "-C", str(FW), f"BOARD={board}", f"BUILD_DIR={build_dir}", *extra],
         capture_output=True, text=True, timeout=300,
     )
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
@@ -92,12 +92,19 @@ def test_offline_platformio_builds_the_same_image(tmp_path: Path) -> None:
     out = subprocess.run([str(pio), "run", "-e", "offline"], cwd=FW, env=env, capture_output=True, text=True,
                          timeout=300)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
-    pio_bin = (tmp_path / "pio" / "offline" / "program.bin").read_bytes()
-    _make(tmp_path / "make", "generic")
-    make_bin = (tmp_path / "make" / "airexo.bin").read_bytes()
-    # Same sources and flags; only the build id string differs ("pio" vs the git hash).
-    assert abs(len(pio_bin) - len(make_bin)) <= 16
-    assert pio_bin[:8] != b"\xff" * 8 and struct.unpack_from("<I", pio_bin, 4)[0] & 1
+    _make(tmp_path / "make", "generic", "BUILD_ID=pio")  # the id platformio.ini gives
+
+    def code(elf: Path) -> dict[str, str]:
+        nm = subprocess.run(["arm-none-eabi-nm", "-S", str(elf)], capture_output=True, text=True, check=True)
+        rows = (x.split() for x in nm.stdout.splitlines())
+        return {f[3]: f[1] for f in rows if len(f) == 4 and f[2] in "Tt"}
+
+    # Same sources and flags: the same functions with the same code sizes (link order may
+    # move them about).
+    pio_code = code(tmp_path / "pio" / "offline" / "program.elf")
+    make_code = code(tmp_path / "make" / "airexo.elf")
+    assert "Reset_Handler" in pio_code and "device_poll" in pio_code
+    assert pio_code == make_code
 
 
 def test_stack_report_adds_nested_interrupts_and_flags_what_it_assumed(tmp_path: Path) -> None:

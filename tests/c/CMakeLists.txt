@@ -1,7 +1,7 @@
 # Unit tests of the portable core (plain C executables, ctest). fake_board.c implements
 # board.h in memory: scripted Modbus slaves, a settable clock, host link and CAN.
 set(AX_VECTORS ${CMAKE_CURRENT_SOURCE_DIR}/../vectors/protocol_v1.txt)
-set(AX_UNIT_TESTS test_protocol test_modbus test_config test_encoder_bus test_device)
+set(AX_UNIT_TESTS test_protocol test_modbus test_config test_encoder_bus test_device test_fuzz)
 
 function(ax_add_tests core suffix)
   add_library(ax_fake_board${suffix} STATIC fake_board.c)

@@ -3,12 +3,15 @@
 decode_frames_per_s: FrameDecoder over a sim capture of >= 10^5 SAMPLE frames fed in 64 KiB chunks,
     median of 5 runs, one core (the decoder is single-threaded Python). Target >= 50 000.
 stream_frames_per_s: the same capture through ReplayTransport + StreamReader (unwrap, counters).
-latency_ms_p50 / latency_ms_p99: real-time sim on a pty, 10 s, faults off: host receive-and-decode
-    time minus the sample's MCU time mapped by the clock map (no wire time on a pty). Target <= 1 ms.
+latency_ms_p50 / latency_ms_p99: real-time sim on a pty, 10 s, faults off, 2 buses at 1 Mbaud with
+    3.5-character silence (~500 samples/s, so the p99 rests on thousands of samples): host
+    receive-and-decode time minus the sample's MCU time mapped by the clock map (no wire time on a
+    pty). Target <= 1 ms. It is as good as the machine's scheduler: load_avg_1min is recorded with it.
 """
 
 from __future__ import annotations
 
+import os
 import statistics
 import subprocess
 import tempfile
@@ -18,6 +21,7 @@ from pathlib import Path
 N_FRAMES = 100_000
 RUNS = 5
 LATENCY_S = 10.0
+LATENCY_SIM = ["--baud", "1000000", "--silence-us", "35"]
 
 
 def _capture(path: Path) -> None:
@@ -62,7 +66,7 @@ def _latency() -> dict[str, float]:
     from airexo_host.stream import StreamReader
     from airexo_host.transport.sim import SimTransport
 
-    t = SimTransport([])
+    t = SimTransport(LATENCY_SIM)
     t.open()
     try:
         r = StreamReader(t)
@@ -79,6 +83,8 @@ def _latency() -> dict[str, float]:
         "latency_rate_hz": round(r.rate_hz, 2),
         "latency_dropped": r.dropped,
         "clock_rtt_min_us": round(r.clock.min_rtt_s * 1e6, 1),
+        "latency_sim": " ".join(LATENCY_SIM),
+        "load_avg_1min": round(os.getloadavg()[0], 2),
     }
 
 

@@ -44,6 +44,7 @@ class TeleopConfig:
     ramp_done: float = 0.01  # rad: ramp ends when every joint is this close to its target
     stall_s: float = 0.05  # watchdog: a commanded joint without a valid reading this long
     first_sample_timeout: float = 3.0
+    ramp_after_hold_s: float = 0.1  # a watchdog hold longer than this ramps in again
 
 
 @dataclass
@@ -107,6 +108,7 @@ class Teleop:
         self.last_target: np.ndarray | None = None
         self.widths: dict[str, float] = {}
         self._near: np.ndarray | None = None
+        self._hold_since: float | None = None
 
     # ---- start ---------------------------------------------------------------------------------------
     def wait_for_encoders(self, poll: Callable[[], list[Any]]) -> None:
@@ -197,7 +199,14 @@ class Teleop:
             if cmd.clamped.any():
                 self.stats.clamped += 1
         if cmd.hold & (Hold.FAULT | Hold.STALL):
-            self.ramping = True  # after a hold the exoskeleton may be far away: come back slowly
+            if self._hold_since is None:
+                self._hold_since = now
+        elif self._hold_since is not None:
+            # after a long hold the exoskeleton may be far away: come back slowly. A single
+            # failed read (one sample) is not worth a slow ramp: the velocity limit bounds it.
+            if now - self._hold_since > self.cfg.ramp_after_hold_s:
+                self.ramping = True
+            self._hold_since = None
         if cmd.hold & Hold.STALL:
             self._near = None  # a joint may have turned any amount meanwhile: resolve it afresh
         if len(self.map.g_slots):
@@ -256,6 +265,19 @@ class Teleop:
                 self.backend.send(self.safety.last, None)
             self.backend.stop()
         return self.stats
+
+
+def try_realtime_priority(priority: int = 20) -> bool:
+    """SCHED_FIFO for the control loop where the OS allows it (root or CAP_SYS_NICE): the loop
+    then keeps its 2 ms period on a loaded machine. It sleeps most of each cycle, so it cannot
+    starve the rest of the system. False (and nothing changed) where not permitted."""
+    import os
+
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, OSError, AttributeError):
+        return False
+    return True
 
 
 def sleep_until(t: float, clock: Callable[[], float] = time.monotonic, spin_s: float = 0.0004) -> None:

@@ -93,6 +93,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         choices=("exo", "home"),
         help="sim robot's start pose: where the exoskeleton points (if safe) or home",
     )
+    p.add_argument("--no-rt", action="store_true", help="do not ask for real-time (SCHED_FIFO) priority")
     add_source_arguments(p)
     add_view_arguments(p)
 
@@ -111,7 +112,7 @@ def load_map(args: argparse.Namespace, robot: Any) -> Any:
 
 def run(args: argparse.Namespace) -> int:
     from airexo_host.backends import BackendError
-    from airexo_host.teleop import Teleop, TeleopConfig, TeleopError
+    from airexo_host.teleop import Teleop, TeleopConfig, TeleopError, try_realtime_priority
 
     if args.rate <= 0 or args.rate > 2000:
         raise CliError(f"--rate {args.rate:g} must be in (0, 2000] Hz")
@@ -157,6 +158,12 @@ def run(args: argparse.Namespace) -> int:
         if view is not None and view.url and args.rrd:
             print(f"recording the view to {args.rrd}", file=sys.stderr)
         tele = Teleop(robot, cal_map, backend, cfg, view=view)
+        if not args.no_rt and not try_realtime_priority():
+            print(
+                "teleop: no real-time priority (needs root or CAP_SYS_NICE): expect ms of jitter on a busy "
+                "machine",
+                file=sys.stderr,
+            )
         print(
             f"teleop: {args.robot} {robot.arm_model} x{len(robot.arms)} at {cfg.rate_hz:g} Hz, "
             f"Ctrl-C to stop",

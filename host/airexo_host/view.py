@@ -272,8 +272,8 @@ class LiveView:
         if new:
             self._last_s = s
             self.log_sample(s, now=now)
-        elif not cmd.hold:
-            return
+        elif not cmd.hold and not (cmd.clamped.any() and not getattr(self, "_last_clamped", False)):
+            return  # nothing new: the next sample logs the state
         self._set_time(None if s is None else int(s.t_mcu_us), now)
         for a in self.robot.arms:
             sl = self.robot.arm_slice(a)

@@ -110,9 +110,11 @@ def test_watchdog_holds_on_a_stall_and_ramps_back(robot):
     cmd = tele.cycle(clock(), [])
     assert cmd.hold == Hold.STALL
     np.testing.assert_array_equal(cmd.q, robot.home)
-    assert tele.ramping  # the exoskeleton may have moved on meanwhile
+    clock.t += 0.2  # stalled 0.2 s: the exoskeleton may have moved on meanwhile
+    assert tele.cycle(clock(), []).hold == Hold.STALL
     clock.t += 0.002
     assert tele.cycle(clock(), [sample(robot.home, 1)]).hold == Hold.NONE
+    assert tele.ramping
 
 
 def test_watchdog_holds_on_a_faulty_commanded_encoder_only(robot):

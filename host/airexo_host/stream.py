@@ -284,9 +284,8 @@ class StreamReader:
         if not chunk:
             if self.t.eof:
                 self.decoder.flush()
-            elif t_rx - self._last_rx > self.stall_after_s and not self.stalled and self.samples:
-                self.stalled = True
-                self.stalls += 1
+            else:
+                self._check_stall(t_rx)
             return []
         if self.capture is not None:
             # Saved before decoding: a capture keeps every byte, good or bad.
@@ -296,6 +295,8 @@ class StreamReader:
         if msgs:
             self._last_rx = t_rx
             self.stalled = False
+        else:
+            self._check_stall(t_rx)  # bytes, but no valid frame (noise on the line) is a stall too
         out: list[P.Sample] = []
         for m in msgs:
             if isinstance(m, P.Sample):
@@ -306,6 +307,11 @@ class StreamReader:
             if self.on_message is not None:
                 self.on_message(m)
         return out
+
+    def _check_stall(self, now: float) -> None:
+        if now - self._last_rx > self.stall_after_s and not self.stalled and self.samples:
+            self.stalled = True
+            self.stalls += 1
 
     def _accept_sample(self, s: P.Sample, t_done: float) -> bool:
         d = self._seq.delta(s.seq)

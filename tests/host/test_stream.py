@@ -87,6 +87,11 @@ def test_a_quiet_link_is_a_stall() -> None:
     dev.emit(sample(2))
     drain(r)
     assert not r.stalled and r.stalls == 1
+    t_end = time.monotonic() + 0.2
+    while time.monotonic() < t_end:  # noise keeps arriving, but no valid frame: still a stall
+        dev.emit(b"\x13\x37\x00")
+        r.poll(0.01)
+    assert r.stalled and r.stalls == 2 and r.decoder.rejects["cobs"] > 0
 
 
 def info() -> P.DeviceInfo:

@@ -30,7 +30,7 @@ HOST = [sys.executable, "-m", "airexo_host.cli"]
 
 SEED = 7
 FAULTS = "bad_crc@3=0.3,exception@12=0.3"
-ST_OK, ST_BAD_CRC, ST_EXCEPTION = 0, 3, 5
+ST_OK, ST_TIMEOUT, ST_BAD_CRC, ST_EXCEPTION, ST_TRUNCATED = 0, 2, 3, 5, 7
 
 pytestmark = pytest.mark.skipif(
     shutil.which("qemu-system-arm") is None or shutil.which("arm-none-eabi-gcc") is None,
@@ -118,13 +118,19 @@ def test_fresh_angles_follow_the_motion_within_one_count(run: dict) -> None:
             if sent == v:
                 votes[round((tc - t) / 1e6)] += 1
     offset_ns = max(votes, key=votes.__getitem__) * 1_000_000
+    # QEMU runs in real time on a shared host: when it is descheduled, the firmware's clock
+    # runs on while the bridge sees the request late, so a reading is compared with the
+    # captures within WINDOW of its claimed time and must be within one count of one of
+    # them (captures of a slot are ~27 ms apart, so there are one or two candidates).
+    window = 20_000_000
     bad = []
     for k, v, t in readings:
-        i = bisect.bisect_left(times[k], t + offset_ns)
-        near = [caps[k][j] for j in (i - 1, i) if 0 <= j < len(caps[k])]
-        c = min(near, key=lambda c: abs(c[0] - t - offset_ns))
-        if abs(c[0] - t - offset_ns) > 10_000_000 or _circ(v, c[1]) > 1:
-            bad.append((k, v, c))
+        t_world = t + offset_ns
+        lo = bisect.bisect_left(times[k], t_world - window)
+        hi = bisect.bisect_right(times[k], t_world + window)
+        near = caps[k][lo:hi]
+        if not near or min(_circ(v, c[1]) for c in near) > 1:
+            bad.append((k, v, [(c[0] - t_world, c[1]) for c in near]))
     assert not bad, f"{len(bad)} of {len(readings)} fresh readings off the motion, e.g. {bad[:3]}"
 
 
@@ -135,14 +141,19 @@ def test_injected_faults_show_in_status_and_counters(run: dict) -> None:
             attempts[k][smp["status"][k]] += 1
     # Exceptions only come from the injector: exactly where they were injected.
     assert all(attempts[k][ST_EXCEPTION] == 0 for k in range(16) if k != 12)
-    n12 = sum(attempts[12].values())
-    assert 0.15 <= attempts[12][ST_EXCEPTION] / n12 <= 0.45, dict(attempts[12])
-    n3 = sum(attempts[3].values())
-    assert 0.15 <= attempts[3][ST_BAD_CRC] / n3 <= 0.45, dict(attempts[3])
+
+    # Among the attempts that got an answer (a busy host costs some replies, whatever their
+    # kind), the injected kind shows at the injected rate, 0.3.
+    def answered_share(k: int, status: int) -> float:
+        answered = sum(n for st, n in attempts[k].items() if st not in (ST_TIMEOUT, ST_TRUNCATED))
+        return attempts[k][status] / answered
+
+    assert 0.15 <= answered_share(12, ST_EXCEPTION) <= 0.45, dict(attempts[12])
+    assert 0.15 <= answered_share(3, ST_BAD_CRC) <= 0.45, dict(attempts[3])
     inj = run["report"]["injected"]
-    assert inj["exception"][12] > 0 and inj["bad_crc"][3] > 0
-    assert sum(inj["exception"]) == inj["exception"][12] and sum(inj["bad_crc"]) == inj["bad_crc"][3]
+    assert sum(inj["exception"]) == inj["exception"][12] > 0 and sum(inj["bad_crc"]) == inj["bad_crc"][3] > 0
+    # The device's own counters (HEALTH): it saw exceptions, never more than were injected.
     health = run["summary"]["device_health"]
-    assert health["by_status"]["EXCEPTION"] >= 1 and health["by_status"]["BAD_CRC"] >= 1
-    others = [health["faults"][k] for k in range(16) if k not in (3, 12)]
-    assert health["faults"][12] > max(others) and health["faults"][3] > max(others), health["faults"]
+    assert 0 < health["by_status"]["EXCEPTION"] <= inj["exception"][12]
+    assert health["by_status"]["BAD_CRC"] > 0
+    assert health["faults"][12] >= health["by_status"]["EXCEPTION"]

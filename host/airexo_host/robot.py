@@ -114,6 +114,39 @@ def load_scene(scene: str | Path | None) -> list[Obstacle]:
     return obstacles
 
 
+def load_mounts(path: str | Path) -> dict[str, Mount]:
+    """Arm mount poses from a YAML file: ``version: 1`` and per arm (left/right) ``xyz``, ``rpy``
+    (rad, in the base frame) and ``gripper`` (bool). Arms not listed are not part of the robot."""
+    path = Path(path)
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise RobotError(f"mounts file {path}: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise RobotError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(doc, dict) or doc.get("version") != 1:
+        raise RobotError(f"{path}: field 'version' must be 1")
+    arms = {k: v for k, v in doc.items() if k != "version"}
+    if not arms or any(a not in ("left", "right") for a in arms):
+        raise RobotError(f"{path}: list arms 'left' and/or 'right', got {sorted(arms)}")
+    out = {}
+    for a in ("left", "right"):
+        if a not in arms:
+            continue
+        m = arms[a] or {}
+        if not isinstance(m, dict):
+            raise RobotError(f"{path}: field '{a}' must be a mapping with xyz, rpy, gripper")
+        grip = m.get("gripper", True)
+        if not isinstance(grip, bool):
+            raise RobotError(f"{path}: field '{a}.gripper' must be true or false")
+        out[a] = Mount(
+            _floats(m.get("xyz", (0, 0, 0)), 3, f"{path.name}: {a}.xyz"),
+            _floats(m.get("rpy", (0, 0, 0)), 3, f"{path.name}: {a}.rpy"),
+            grip,
+        )
+    return out
+
+
 def _arm_files(arm_model: str) -> tuple[Path, Path]:
     if arm_model not in ARM_MODELS:
         raise RobotError(f"unknown robot {arm_model!r}: use one of {', '.join(ARM_MODELS)}")

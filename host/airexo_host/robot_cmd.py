@@ -33,15 +33,32 @@ def add_robot_arguments(
         "--margin", type=float, default=DEFAULT_MARGIN, help="collision margin in m (default 0.02)"
     )
     p.add_argument("--no-gripper", action="store_true", help="arms without grippers")
+    p.add_argument(
+        "--mounts", metavar="YAML", help="arm mount poses on the base (default: side by side, 0.7 m)"
+    )
 
 
 def build_robot(args: argparse.Namespace):  # -> Robot (imports pinocchio)
     from airexo_host.cli import CliError
-    from airexo_host.robot import Robot, RobotError
+    from airexo_host.robot import Mount, Robot, RobotError, load_mounts
 
     arms = ("left", "right") if args.arms == "both" else (args.arms,)
     try:
-        return Robot(args.model, arms=arms, scene=args.scene, margin=args.margin, gripper=not args.no_gripper)
+        mounts = None
+        if getattr(args, "mounts", None):
+            mounts = {a: m for a, m in load_mounts(args.mounts).items() if a in arms}
+            if not mounts:
+                raise RobotError(f"{args.mounts} has no mount for --arms {args.arms}")
+            if args.no_gripper:
+                mounts = {a: Mount(m.xyz, m.rpy, False) for a, m in mounts.items()}
+        return Robot(
+            args.model,
+            arms=arms,
+            mounts=mounts,
+            scene=args.scene,
+            margin=args.margin,
+            gripper=not args.no_gripper,
+        )
     except RobotError as exc:
         raise CliError(str(exc)) from None
 

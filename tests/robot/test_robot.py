@@ -211,3 +211,23 @@ def test_cli_check_exit_codes(capsys):
     assert _cli(["fk", "--q", "1,2"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--q needs 7 values" in err
+
+
+def test_mounts_file_places_the_arms(tmp_path):
+    from airexo_host.robot import DEFAULT_MOUNTS, ROBOTS_DIR, load_mounts
+
+    default = load_mounts(ROBOTS_DIR / "mounts" / "side_by_side.yaml")
+    assert {a: (m.xyz, m.rpy) for a, m in default.items()} == DEFAULT_MOUNTS
+    angled = Robot("rizon4", mounts=load_mounts(ROBOTS_DIR / "mounts" / "angled.yaml"))
+    base = angled.fk(angled.home)
+    single = Robot("rizon4", arms=("left",), scene=None).fk(np.zeros(7))["left"]
+    assert not np.allclose(base["left"][:3, 3] - [0, 0.25, 0], single[:3, 3])  # turned and tilted
+    assert not angled.in_collision(angled.home)
+    bad = tmp_path / "m.yaml"
+    bad.write_text("version: 1\nleft: {xyz: [0, 0]}\n")
+    with pytest.raises(RobotError, match=r"left\.xyz"):
+        load_mounts(bad)
+    bad.write_text("version: 1\nmiddle: {}\n")
+    with pytest.raises(RobotError, match="'left' and/or 'right'"):
+        load_mounts(bad)
+    assert _cli(["check", "--mounts", str(ROBOTS_DIR / "mounts" / "angled.yaml")]) == 0

@@ -101,23 +101,34 @@ def test_device_answers_as_the_stm32f405_image(run: dict) -> None:
     assert run["report"]["armed"], "the bridge never saw the firmware's first frame"
 
 
-def test_fresh_angles_follow_the_motion_within_one_count(run: dict) -> None:
-    caps = run["captures"]
-    times = {k: [c[0] for c in v] for k, v in caps.items()}
-    readings = []  # (slot, counts, claimed capture time on the MCU clock in ns)
-    for smp in run["samples"]:
+def _fresh(samples: list[dict]) -> list[tuple[int, int, int]]:
+    """(slot, counts, claimed capture time in ns on the device clock) of every OK reading."""
+    out = []
+    for smp in samples:
         for k in range(16):
             if smp["status"][k] == ST_OK and smp["age_us"][k] < 65535:
-                readings.append((k, smp["raw"][k] >> 4, (smp["t_mcu_us"] - smp["age_us"][k]) * 1000))
-    assert len(readings) > 200, "too few fresh readings to judge"
-    # MCU and bridge clocks differ by a constant (QEMU's clock started earlier): the offset
-    # that lines most readings up with a capture of the same value, to the millisecond.
-    votes: dict[int, int] = defaultdict(int)
+                out.append((k, smp["raw"][k] >> 4, (smp["t_mcu_us"] - smp["age_us"][k]) * 1000))
+    return out
+
+
+def _offset_ns(readings: list[tuple[int, int, int]], caps: dict) -> int:
+    """World (bridge) clock minus device clock: QEMU's clock started earlier. The 1 ms bin
+    that lines most readings up with a capture of the same value, then its median."""
+    votes: dict[int, list[int]] = defaultdict(list)
     for k, v, t in readings[:400]:
         for tc, _truth, sent, _f in caps[k]:
             if sent == v:
-                votes[round((tc - t) / 1e6)] += 1
-    offset_ns = max(votes, key=votes.__getitem__) * 1_000_000
+                votes[round((tc - t) / 1e6)].append(tc - t)
+    best = max(votes.values(), key=len)
+    return sorted(best)[len(best) // 2]
+
+
+def test_fresh_angles_follow_the_motion_within_one_count(run: dict) -> None:
+    caps = run["captures"]
+    times = {k: [c[0] for c in v] for k, v in caps.items()}
+    readings = _fresh(run["samples"])
+    assert len(readings) > 200, "too few fresh readings to judge"
+    offset_ns = _offset_ns(readings, caps)
     # QEMU runs in real time on a shared host: when it is descheduled, the firmware's clock
     # runs on while the bridge sees the request late, so a reading is compared with the
     # captures within WINDOW of its claimed time and must be within one count of one of
@@ -157,3 +168,39 @@ def test_injected_faults_show_in_status_and_counters(run: dict) -> None:
     assert 0 < health["by_status"]["EXCEPTION"] <= inj["exception"][12]
     assert health["by_status"]["BAD_CRC"] > 0
     assert health["faults"][12] >= health["by_status"]["EXCEPTION"]
+
+
+def test_stream_matches_the_native_sims_for_the_same_motion_and_seed(run: dict, tmp_path: Path) -> None:
+    """The native simulator (virtual time, same world code, same seed) and the ARM image in
+    QEMU read the same motion: readings of a slot taken at the same world instant agree.
+    (A wrong slot or bus mapping on either side shows as hundreds of counts.)"""
+    sim = BUILD / "hil_sim" / "airexo-sim"
+    if not sim.exists():
+        pytest.skip("build/hil_sim/airexo-sim is not built (make native)")
+    raw = tmp_path / "native.bin"
+    subprocess.run([str(sim), "--virtual", "--samples", "250", "--seed", str(SEED), "--capture", str(raw)],
+                   check=True, capture_output=True, timeout=120)
+    out = subprocess.run([*HOST, "stream", "--replay", str(raw), "--json"], capture_output=True, text=True,
+                         timeout=120, cwd=ROOT)
+    native = [json.loads(x) for x in out.stdout.splitlines() if x.startswith('{"seq"')]
+    assert len(native) > 100, out.stderr
+    # The native sim's device clock is its world clock; QEMU's is offset (estimated).
+    q = _fresh(run["samples"])
+    offset = _offset_ns(q, run["captures"])
+    qemu_by_slot: dict[int, list[tuple[int, int]]] = defaultdict(list)
+    for k, v, t in q:
+        qemu_by_slot[k].append((t + offset, v))
+    for lst in qemu_by_slot.values():
+        lst.sort()
+    pairs, worst = 0, 0
+    for k, v, t in _fresh(native):
+        lst = qemu_by_slot[k]
+        i = bisect.bisect_left(lst, (t - 500_000, -1))
+        for tq, vq in lst[i:]:
+            if tq > t + 500_000:
+                break
+            pairs += 1
+            # <= 0.5 ms apart at <= 3.7 counts/ms (85 deg at 0.6 Hz), plus the offset's error
+            worst = max(worst, _circ(v, vq))
+    assert pairs >= 20, f"only {pairs} readings of both streams within 0.5 ms of each other"
+    assert worst <= 8, f"readings of the same instant differ by up to {worst} counts"

@@ -131,6 +131,7 @@ class LiveView:
         self.map = cal_map
         self.robot_period = 1.0 / robot_hz
         self._next_robot = 0.0
+        self._next_robot_mcu = 0.0
         self._red: set[int] = set()
         self._proc: subprocess.Popen[bytes] | None = None
         self.url: str | None = None
@@ -259,10 +260,16 @@ class LiveView:
         bad = [SLOT_NAMES[i] for i in range(16) if 2 <= int(s.status[i]) <= 7]
         if bad:
             rr.log("events", rr.TextLog(f"encoder fault: {', '.join(bad)}", level=rr.TextLogLevel.WARN))
-        if self.map is not None and now >= self._next_robot:
-            self._next_robot = now + self.robot_period
+        t_mcu = int(s.t_mcu_us) * 1e-6  # throttled on the MCU clock: a fast replay keeps every frame
+        if self.map is not None and not t_mcu < self._next_robot_mcu < t_mcu + 1.0:
+            self._next_robot_mcu = t_mcu + self.robot_period
             q = self.map.joints(np.nan_to_num(deg, nan=0.0))[0]
             self.log_robot(q)
+
+    def log_samples(self, samples: list[Any], reader: Any = None) -> None:
+        """A batch from StreamReader.poll() (the `stream --view` hook)."""
+        for s in samples:
+            self.log_sample(s, reader)
 
     def log_teleop(self, now: float, enc: Any, target: np.ndarray | None, cmd: Command) -> None:
         """One teleop cycle: logged when a new sample arrived or the robot held (cheap otherwise)."""

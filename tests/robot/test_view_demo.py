@@ -137,3 +137,47 @@ def test_collisions_and_holds_are_marked(tmp_path):
     assert (
         rows[("/teleop/flags", "Scalars:scalars")] == 2
     )  # the hold and the clamp; the quiet cycle is not logged
+
+
+def test_stream_view(tmp_path):
+    """`stream --replay CAP --rrd FILE`: the samples drive the robot model and the angle, status
+    and rate series; injected faults are reported."""
+    cap = tmp_path / "cap.bin"
+    subprocess.run(
+        [
+            str(find_sim()),
+            "--virtual",
+            "--samples",
+            "150",
+            "--seed",
+            "2",
+            "--capture",
+            str(cap),
+            "--faults",
+            "no_reply=0.05",
+        ],
+        check=True,
+        capture_output=True,
+        timeout=60,
+    )
+    rrd = tmp_path / "s.rrd"
+    r = subprocess.run(
+        [str(BIN / "airexo-host"), "stream", "--replay", str(cap), "--rrd", str(rrd)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 0, r.stderr
+    verify(rrd)
+    rows = rrd_rows(rrd)
+    assert rows[("/exo/deg/left", "Scalars:scalars")] >= 140
+    assert rows[("/exo/status/right", "Scalars:scalars")] >= 140
+    assert (
+        max(
+            n
+            for (e, c), n in rows.items()
+            if e.startswith("/robot/right_link4") and c.startswith("Transform3D")
+        )
+        > 3
+    )
+    assert rows[("/events", "TextLog:text")] > 0  # the injected timeouts are reported

@@ -22,6 +22,7 @@ from airexo_host.transport import TransportError
 from airexo_host.transport.replay import ReplayTransport
 from airexo_host.transport.sim import find_sim
 
+FAULTS = [P.Status(v) for v in range(P.Status.TIMEOUT, P.Status.TRUNCATED + 1)]
 KINDS = {
     "no_reply": "TIMEOUT",
     "bad_crc": "BAD_CRC",
@@ -124,17 +125,15 @@ def test_live_sim_faults_are_detected_and_reported_beside_the_injections(sim: Pa
     assert summary["dropped"] == 0 and summary["crc_errors"] == 0
     inj = summary["sim_injected"]
     assert summary["sim_injected_seq"] == summary["last_seq"]
-    host = {k: np.array([e.get(st, 0) for e in summary["encoders"]]) for k, st in KINDS.items()}
     injected = {k: np.array(inj[k]) for k in KINDS}
     assert sum(int(v.sum()) for v in injected.values()) > 20, "too few injections to test anything"
-    # Every injected fault shows as a fault. A real-time sim on a shared machine also times out now
-    # and then on its own, and the sim counts an injection when the request goes out, so up to one
-    # per bus can be in flight at its last snapshot.
-    n_buses = 2
-    for k in KINDS:
-        assert host[k].sum() >= injected[k].sum() - n_buses, (k, host[k], injected[k])
-    faults = sum(host.values())
-    assert (faults >= sum(injected.values()) - 1).all()
+    # Every corrupted transaction shows as a fault on its slot. Exact per kind only in virtual time
+    # (test below): on a loaded machine the real-time sim also times out on its own, and a late reply
+    # can turn an injected wrong id into a timeout or a truncation. The sim counts an injection when
+    # the request goes out, so one per slot can still be in flight at its last snapshot.
+    faults = np.array([sum(e.get(st.name, 0) for st in FAULTS) for e in summary["encoders"]])
+    detectable = np.array(inj["detectable"])
+    assert (faults >= detectable - 1).all(), (faults, detectable)
     # A slot whose status is a fault is never also presented as a valid angle.
     for s in samples:
         assert [d is None for d in s["deg"]] == [st != P.Status.OK for st in s["status"]], s

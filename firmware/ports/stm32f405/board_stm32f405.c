@@ -122,11 +122,7 @@ static bool uart_open(struct uart_port *p, uint32_t baud)
         return false;
     }
     uint32_t b = p->map.base;
-    if (p->map.apb2) {
-        RCC_APB2ENR |= p->map.en_bit;
-    } else {
-        RCC_APB1ENR |= p->map.en_bit;
-    }
+    rcc_enable(p->map.apb2 ? &RCC_APB2ENR : &RCC_APB1ENR, p->map.en_bit);
     USART_CR1(b) = 0; /* UE off while reconfiguring */
     uint32_t s = irq_save();
     p->tx.head = p->tx.tail = 0;
@@ -137,7 +133,7 @@ static bool uart_open(struct uart_port *p, uint32_t baud)
     gpio_af(p->map.rx, p->map.af, 1u); /* pull-up: a floating receiver output reads idle */
     if (p->map.de.port != 0xFFu) {
         gpio_write(p->map.de, false);
-        gpio_mode(p->map.de, 1u, 2u); /* output, pull-down keeps the driver off in reset */
+        gpio_mode(p->map.de, 1u, 0u); /* push-pull output; an external pull-down holds it in reset */
     }
     USART_BRR(b) = brr;
     USART_CR2(b) = 0; /* 1 stop bit */
@@ -323,8 +319,8 @@ static bool can_wait(uint32_t mask, uint32_t value)
 static void can_init(void)
 {
     uint32_t pclk1 = clock_get()->pclk1_hz, brp = 1, tq = 0;
-    for (; brp <= 64u; brp++) { /* 8..25 time quanta per bit, integer */
-        if (pclk1 % (brp * 1000000u) == 0u && pclk1 / (brp * 1000000u) <= 25u) {
+    for (; brp <= 64u; brp++) { /* 8..19 time quanta per bit (TS1 <= 16), integer */
+        if (pclk1 % (brp * 1000000u) == 0u && pclk1 / (brp * 1000000u) <= 19u) {
             tq = pclk1 / (brp * 1000000u);
             break;
         }
@@ -332,7 +328,7 @@ static void can_init(void)
     if (tq < 8u) {
         return;
     }
-    RCC_APB1ENR |= RCC_APB1ENR_CAN1;
+    rcc_enable(&RCC_APB1ENR, RCC_APB1ENR_CAN1);
     gpio_af(BOARD_CAN_RX, BOARD_CAN_AF, 1u);
     gpio_af(BOARD_CAN_TX, BOARD_CAN_AF, 0u);
     CAN_MCR = CAN_MCR_INRQ; /* leave sleep, request init */
@@ -420,7 +416,7 @@ const char *board_name(void)
 
 void port_init(void)
 {
-    RCC_AHB1ENR |= RCC_AHB1ENR_GPIOA | RCC_AHB1ENR_GPIOB | RCC_AHB1ENR_GPIOC | RCC_AHB1ENR_GPIOD;
+    rcc_enable(&RCC_AHB1ENR, RCC_AHB1ENR_GPIOA | RCC_AHB1ENR_GPIOB | RCC_AHB1ENR_GPIOC | RCC_AHB1ENR_GPIOD);
     gpio_write(BOARD_LED_PIN, !BOARD_LED_ACTIVE_HIGH);
     gpio_mode(BOARD_LED_PIN, 1u, 0u);
     host.tx = (struct ring){host_tx_buf, HOST_TX_SIZE - 1u, 0, 0};

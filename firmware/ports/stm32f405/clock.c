@@ -68,7 +68,7 @@ void clock_init(void)
                                    NOMINAL_SYSCLK_HZ / 2u};
         return;
     }
-    RCC_APB1ENR |= RCC_APB1ENR_PWR;
+    rcc_enable(&RCC_APB1ENR, RCC_APB1ENR_PWR);
     PWR_CR |= PWR_CR_VOS; /* regulator scale 1, needed above 144 MHz */
 
     RCC_CR |= RCC_CR_HSEON;

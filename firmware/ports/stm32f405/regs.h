@@ -164,6 +164,14 @@ static inline void irq_restore(uint32_t primask)
     __asm__ volatile("msr primask, %0" ::"r"(primask) : "memory");
 }
 
+/* Clock a peripheral; the read-back makes the write land before the first access to the
+ * peripheral (RM0090 §7.3.12 / errata 2.1.13: two cycles of delay after enabling). */
+static inline void rcc_enable(volatile uint32_t *enr, uint32_t bits)
+{
+    *enr |= bits;
+    (void)*enr;
+}
+
 static inline void nvic_enable(uint32_t irq, uint8_t prio)
 {
     NVIC_IPR8(irq) = (uint8_t)(prio << 4); /* the F4 implements the top 4 priority bits */

@@ -17,8 +17,10 @@ or ``--serve`` (the web viewer, bound to 127.0.0.1 only). rerun is imported when
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -167,6 +169,7 @@ class LiveView:
             ],
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
+            start_new_session=True,  # its own group: closing stops the wrapper and the viewer it runs
             env={**os.environ, "RERUN_NO_ANALYTICS": "1"},
         )
         time.sleep(1.0)  # the server needs a moment before the SDK connects
@@ -309,8 +312,10 @@ class LiveView:
             self.rr.disconnect()
         finally:
             if self._proc is not None:
-                self._proc.terminate()
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(self._proc.pid, signal.SIGTERM)
                 try:
                     self._proc.wait(timeout=2)
                 except subprocess.TimeoutExpired:
-                    self._proc.kill()
+                    with contextlib.suppress(ProcessLookupError):
+                        os.killpg(self._proc.pid, signal.SIGKILL)

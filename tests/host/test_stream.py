@@ -9,6 +9,8 @@ from airexo_host import protocol as P
 from airexo_host.stream import NoDeviceError, StreamReader, Unwrapper
 from airexo_host.transport import TransportError
 from helpers import FakeDevice, sample
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 
 def reader_for(dev: FakeDevice, **kw) -> StreamReader:
@@ -149,3 +151,17 @@ def test_clock_sync_maps_samples_onto_host_time() -> None:
     (s,) = drain(r)
     assert abs(s.t_host - t) < 100e-6
     assert 0 <= r.latency_ms(99) < 50
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.lists(st.integers(1, 5000), min_size=1, max_size=40))
+def test_drops_are_exactly_the_gaps_whatever_the_wraps(start: int, steps: list[int]) -> None:
+    dev = FakeDevice()
+    r = reader_for(dev)
+    seqs = [start]
+    for k in steps:
+        seqs.append(seqs[-1] + k)
+    dev.emit(*(sample(q & 0xFFFFFFFF, (1000 * i) & 0xFFFFFFFF) for i, q in enumerate(seqs)))
+    got = drain(r)
+    assert [s.seq for s in got] == seqs  # unwrapped: the true, ever-increasing count
+    assert r.dropped == sum(k - 1 for k in steps)

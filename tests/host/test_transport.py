@@ -22,6 +22,8 @@ from airexo_host.transport.can import CanTransport
 from airexo_host.transport.replay import ReplayTransport
 from airexo_host.transport.serial import SerialTransport, _open_error
 from helpers import sample
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 
 def cli(*args: str, timeout: float = 30) -> subprocess.CompletedProcess[str]:
@@ -179,3 +181,59 @@ def test_can_reassembly_drops_partial_samples_and_ignores_other_traffic() -> Non
     assert [s.seq for s in got] == [0, 3]
     assert t.incomplete == 2 and t.foreign == 1
     assert r.dropped == 2  # seq 1 and 2 never arrived whole
+
+
+class _ListBus:
+    """A stand-in for a python-can bus that hands out a fixed list of frames."""
+
+    def __init__(self, msgs: list[can.Message]) -> None:
+        self.msgs = list(msgs)
+
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        return self.msgs.pop(0) if self.msgs else None
+
+    def shutdown(self) -> None:
+        pass
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.booleans(), min_size=5 * 12, max_size=5 * 12))
+def test_can_frames_lost_at_random_never_make_a_wrong_sample(keep: list[bool]) -> None:
+    sent = [sample(s, 100 * s, status=[s % 9] * 16, raw=16 * s) for s in range(12)]
+    # Receive timestamps as on a real bus: one sample per ms, its 5 frames back to back.
+    msgs = [
+        can.Message(arbitration_id=cid, data=d, is_extended_id=False, timestamp=1.0 + i * 1e-3 + k * 111e-6)
+        for i, s in enumerate(sent)
+        for k, (cid, d) in enumerate(P.pack_can(s))
+    ]
+    kept = [m for m, k in zip(msgs, keep, strict=True) if k]
+    t = CanTransport("virtual:unused", base_id=P.CAN_ID_BASE, bus=_ListBus(kept))
+    r = StreamReader(t)
+    got = r.poll(0)
+    complete = [s for i, s in enumerate(sent) if all(keep[5 * i : 5 * i + 5])]
+    assert [(g.seq, g.t_mcu_us, g.raw.tolist(), g.status.tolist()) for g in got] == [
+        (s.seq, s.t_mcu_us, (s.raw & 0xFFF0).tolist(), s.status.tolist()) for s in complete
+    ]
+
+
+def test_can_frames_of_two_samples_never_join_into_one() -> None:
+    """Sample 1 loses frames 3, 4 and sample 2 its header, 1, 2: frames 1..4 carry no sample number, so
+    only the timing (a sample's frames come back to back) tells 1's frames 1, 2 from 2's frames 3, 4."""
+    a = sample(1, 100, status=[1] * 16, raw=0x100)
+    b = sample(2, 1100, status=[2] * 16, raw=0x200)
+    fa, fb = P.pack_can(a), P.pack_can(b)
+    t0, frame_s, period_s = 10.0, 111e-6, 1e-3
+
+    def msg(cid: int, data: bytes, t: float) -> can.Message:
+        return can.Message(arbitration_id=cid, data=data, is_extended_id=False, timestamp=t)
+
+    frames = [msg(*fa[k], t0 + k * frame_s) for k in (0, 1, 2)]
+    frames += [msg(*fb[k], t0 + period_s + k * frame_s) for k in (3, 4)]
+    t = CanTransport("virtual:unused", base_id=P.CAN_ID_BASE, bus=_ListBus(frames))
+    assert StreamReader(t).poll(0) == []
+    assert t.late == 1
+    # Without timestamps the same frames would be taken for a sample: n_ok (0 = 0) cannot tell.
+    untimed = [msg(m.arbitration_id, bytes(m.data), 0.0) for m in frames]
+    t2 = CanTransport("virtual:unused", base_id=P.CAN_ID_BASE, bus=_ListBus(untimed))
+    (mixed,) = StreamReader(t2).poll(0)
+    assert mixed.status.tolist() == [1] * 8 + [2] * 8

@@ -34,6 +34,7 @@ def bench_collision(n: int = 20000) -> dict[str, float | int]:
     return {
         "collision_check_us_median": round(float(np.median(times)) / 1e3, 2),
         "collision_check_us_p99": round(float(np.percentile(times, 99)) / 1e3, 2),
+        "collision_check_target_us_median": 20,
         "collision_pairs": robot.n_pairs,
         "collision_clear_fraction_near_home": round(float(clear.mean()), 3),
     }
@@ -87,6 +88,8 @@ def bench_teleop(seconds: float = 4.0) -> dict[str, float | int]:
     return {
         "teleop_jitter_ms_p99": round(stats.jitter_ms(dt, 99.0), 4),
         "teleop_jitter_ms_max": round(float(np.max(np.abs(periods - dt)) * 1e3), 4),
+        "teleop_jitter_target_ms_p99": 0.5,
+        "load_avg_1min": round(os.getloadavg()[0], 2),
         "teleop_rate_hz": round(float(1.0 / periods.mean()), 1),
         "teleop_overruns": stats.overruns,
         "teleop_rt_priority": int(rt),

@@ -94,7 +94,8 @@ const struct clock_info *clock_get(void)
 
 /*
  * Microsecond clock from SysTick: it counts CPU cycles on silicon and in QEMU alike (QEMU's
- * TIM2..5 run from a fixed model clock unrelated to the RCC, and it has no DWT). The 24-bit
+ * TIM2..5 count a fixed 1 GHz model clock / (PSC+1) whatever the RCC says, and its DWT
+ * CYCCNT reads 0: both measured, see firmware/README.md). The 24-bit
  * down-counter runs over its full range; every read adds the cycles since the previous read,
  * and the wrap interrupt makes sure there is a read at least once per 2^24 cycles (100 ms
  * at 168 MHz). Not a tick count plus the counter: in QEMU the wrap interrupt arrives

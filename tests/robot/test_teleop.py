@@ -274,7 +274,8 @@ def fake_rdk():
 def test_flexiv_backend_behaviour(robot):
     FakeFlexiv.instances.clear()
     entries = parse_serials("Rizon4-1,Rizon4-2", robot.arms)
-    b = FlexivRobot(entries, 7, robot.velocity * 0.5, rdk=fake_rdk())
+    clock = Clock()
+    b = FlexivRobot(entries, 7, robot.velocity * 0.5, rdk=fake_rdk(), clock=clock)
     FakeFlexiv.instances.clear()
     b.connect()
     left, right = FakeFlexiv.instances
@@ -286,6 +287,14 @@ def test_flexiv_backend_behaviour(robot):
     np.testing.assert_allclose(cmd.q_d, q[7:])
     np.testing.assert_allclose(cmd.dq_max, robot.velocity[7:] * 0.5)
     assert b.fault() is None
+    # at most 100 commands/s, none while the target stands still: NRT re-plans on every call
+    for i in range(50):
+        clock.t += 0.002
+        b.send(q + 0.001 * i)
+    assert len(right.sent) == 1 + 10
+    clock.t += 1.0
+    b.send(b._last_sent)
+    assert len(right.sent) == 11
     right.is_fault = True
     assert "Rizon4-2 is in fault" in b.fault()
     b.close()

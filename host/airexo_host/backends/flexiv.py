@@ -54,6 +54,8 @@ class FlexivRobot:
         acceleration: float = 3.0,
         rdk: ModuleType | Any | None = None,
         connect_timeout: float = 20.0,
+        send_hz: float = 100.0,
+        clock: Any = time.monotonic,
     ) -> None:
         self.entries = entries
         self.n = n_per_arm
@@ -63,6 +65,12 @@ class FlexivRobot:
         self.connect_timeout = connect_timeout
         self._robots: dict[str, Any] = {}  # serial number -> flexivrdk.Robot
         self._last_sent: np.ndarray | None = None
+        # NRT commands re-plan the robot's trajectory on every call: at most send_hz of them, and
+        # none while the target has not moved (the robot holds the last one by itself)
+        self.send_period = 1.0 / send_hz
+        self._t_sent = -np.inf
+        self.clock = clock
+        self.skipped = 0
 
     def connect(self) -> None:
         rdk = self.rdk or import_rdk()
@@ -109,6 +117,12 @@ class FlexivRobot:
     def send(self, q: np.ndarray, gripper_width: dict[str, float] | None = None) -> None:
         rdk = self.rdk
         q = np.asarray(q, float)
+        now = self.clock()
+        if self._last_sent is not None and (
+            now - self._t_sent < 0.95 * self.send_period or np.max(np.abs(q - self._last_sent)) < 1e-5
+        ):
+            self.skipped += 1
+            return
         by_robot: dict[str, dict[Any, Any]] = {}
         for i, (_arm, sn, group) in enumerate(self.entries):
             sl = slice(i * self.n, (i + 1) * self.n)
@@ -122,6 +136,7 @@ class FlexivRobot:
             except (RuntimeError, ValueError) as exc:
                 raise BackendError(f"Flexiv {sn} refused the command: {exc}") from None
         self._last_sent = q.copy()
+        self._t_sent = now
         # grippers (Robotiq on the flange) go through flexivrdk.Gripper; not wired here
 
     def fault(self) -> str | None:

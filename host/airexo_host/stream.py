@@ -144,8 +144,8 @@ class StreamReader:
         self._next_ping = 0.0
         self._token = random.getrandbits(32)
         self._last_rx = time.monotonic()
-        self._t_first_host: float | None = None
-        self._t_last_host: float | None = None
+        self._t_first_mcu: int | None = None  # rate: samples and MCU time since the first (or a reset)
+        self._rate_base = 0
         self.on_message: Callable[[P.Message], None] | None = None
 
     # ---- counters ----
@@ -159,10 +159,12 @@ class StreamReader:
 
     @property
     def rate_hz(self) -> float:
-        if self._t_first_host is None or self._t_last_host is None or self.samples < 2:
+        """Samples per second of the device's own clock (a replay reports the recorded rate)."""
+        n = self.samples - self._rate_base - 1
+        if self._t_first_mcu is None or self.last is None or n < 1:
             return 0.0
-        span = self._t_last_host - self._t_first_host
-        return (self.samples - 1) / span if span > 0 else 0.0
+        span_us = self.last.t_mcu_us - self._t_first_mcu
+        return n * 1e6 / span_us if span_us > 0 else 0.0
 
     def latency_ms(self, q: float) -> float:
         if not self.latency_s:
@@ -326,6 +328,7 @@ class StreamReader:
             self._seq = Unwrapper(self._seq.mod.bit_length() - 1)
             self._tmcu = Unwrapper(32)
             self.clock.reset()
+            self._t_first_mcu = None
             self._pings.clear()
             self._pings_sent = 0
             d = 0
@@ -340,9 +343,9 @@ class StreamReader:
         self.status_counts[_SLOTS, s.status] += 1
         self.last_status = s.status
         self.last = s
-        if self._t_first_host is None:
-            self._t_first_host = t_done
-        self._t_last_host = t_done
+        if self._t_first_mcu is None:
+            self._t_first_mcu = s.t_mcu_us
+            self._rate_base = self.samples - 1
         if self.clock.synced:
             s.t_host = self.clock.to_host(s.t_mcu_us)
             lat = t_done - s.t_host - self.t.wire_time_s(SAMPLE_WIRE_LEN)

@@ -44,6 +44,14 @@ def test_seq_and_time_unwrap_across_2_pow_32() -> None:
     assert r.dropped == 0
 
 
+def test_rate_is_measured_on_the_device_clock() -> None:
+    dev = FakeDevice()
+    r = reader_for(dev)
+    dev.emit(*(sample(s, 1000 + 2500 * s) for s in range(11)))  # 400 Hz, delivered in one burst
+    drain(r)
+    assert r.rate_hz == pytest.approx(400.0)
+
+
 def test_gaps_count_as_drops_and_a_restart_is_not_a_drop() -> None:
     dev = FakeDevice()
     r = reader_for(dev)
@@ -56,6 +64,7 @@ def test_gaps_count_as_drops_and_a_restart_is_not_a_drop() -> None:
     assert r.resets == 1 and r.dropped == 6
     assert [s.seq for s in got] == [21, 22]  # seq keeps increasing across the reset
     assert [s.t_mcu_us for s in got] == [5, 105]  # the MCU's own (restarted) time
+    assert r.rate_hz == pytest.approx(1e4)  # one sample per 100 us of MCU time since the reset
 
 
 def test_per_slot_status_counts_and_corrupt_frames() -> None:

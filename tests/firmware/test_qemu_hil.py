@@ -68,6 +68,7 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> dict:
             [*HOST, "stream", "--port", str(pty), "--seconds", "5", "--json", "--summary-json"],
             capture_output=True, text=True, timeout=60, cwd=ROOT, env={**os.environ, "PYTHONUNBUFFERED": "1"},
         )
+        can_probe = _can_probe(pty)
     finally:
         proc.terminate()
         proc.wait(timeout=20)
@@ -84,7 +85,54 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> dict:
         "captures": captures,
         "report": json.loads(report.read_text()),
         "stderr": host.stderr,
+        "can": can_probe,
     }
+
+
+def _can_probe(pty: Path) -> dict:
+    """Switch the device's CAN output on (QEMU models no bxCAN) and watch what it does."""
+    import dataclasses
+    import select
+    import time
+    import tty
+
+    from airexo_host import protocol as P
+
+    fd = os.open(pty, os.O_RDWR | os.O_NOCTTY)
+    tty.setraw(fd)
+    dec = P.FrameDecoder()
+    got: list = []
+
+    def send(cmd: P.Command) -> None:
+        os.write(fd, b"\x00" + P.encode(cmd))  # the leading delimiter syncs the device's receiver
+
+    def wait_for(kind: type, seconds: float, resend: P.Command | None = None) -> object | None:
+        end, next_send = time.monotonic() + seconds, 0.0
+        while time.monotonic() < end:
+            if resend is not None and time.monotonic() >= next_send:
+                send(resend)
+                next_send = time.monotonic() + 0.5
+            if select.select([fd], [], [], 0.05)[0]:
+                for m in dec.feed(os.read(fd, 4096)):
+                    got.append((time.monotonic(), m))
+                    if isinstance(m, kind):
+                        return m
+        return None
+
+    try:
+        info = wait_for(P.DeviceInfo, 3, P.Command(P.MsgType.CMD_GET_INFO))
+        assert info is not None, "no DEVICE_INFO on the pty"
+        cfg = dataclasses.replace(info.config, flags=info.config.flags | P.CFG_FLAG_CAN)
+        send(P.Command(P.MsgType.CMD_SET_CONFIG, config=cfg))
+        ack = wait_for(P.Ack, 3)
+        h0 = wait_for(P.Health, 2, P.Command(P.MsgType.CMD_GET_HEALTH))
+        t0 = time.monotonic()
+        wait_for(type(None), 2.0)  # nothing is of that type: just collect for 2 s
+        h1 = wait_for(P.Health, 2, P.Command(P.MsgType.CMD_GET_HEALTH))
+    finally:
+        os.close(fd)
+    seqs = [m.seq for t, m in got if isinstance(m, P.Sample) and t >= t0]
+    return {"ack": ack, "h0": h0, "h1": h1, "seqs": seqs}
 
 
 def _circ(a: int, b: int) -> int:
@@ -204,3 +252,16 @@ def test_stream_matches_the_native_sims_for_the_same_motion_and_seed(run: dict, 
             worst = max(worst, _circ(v, vq))
     assert pairs >= 20, f"only {pairs} readings of both streams within 0.5 ms of each other"
     assert worst <= 8, f"readings of the same instant differ by up to {worst} counts"
+
+
+def test_can_output_without_a_bxcan_is_dropped_and_counted_not_hung(run: dict) -> None:
+    """QEMU models no bxCAN: the port's bounded init leaves CAN off, and with CAN output
+    switched on every sample's frames are refused and counted while streaming goes on."""
+    can = run["can"]
+    assert can["ack"] is not None and can["ack"].cmd == 0x84, "SET_CONFIG with the CAN flag not accepted"
+    h0, h1 = can["h0"], can["h1"]
+    assert h0 is not None and h1 is not None
+    assert len(can["seqs"]) >= 20 and can["seqs"] == sorted(can["seqs"]), "streaming stopped"
+    sent = h1.samples_sent - h0.samples_sent
+    assert sent >= 20
+    assert h1.can_dropped - h0.can_dropped >= sent // 2, (h0.can_dropped, h1.can_dropped, sent)

@@ -64,6 +64,49 @@ def open_source(args: argparse.Namespace) -> tuple[Any, Any]:
     return transport, reader
 
 
+class StatusLine:
+    """A live line on a terminal's stderr (5 Hz): holds, collisions, clamps, encoder faults."""
+
+    def __init__(self, robot: Any, period: float = 0.2) -> None:
+        self.robot = robot
+        self.period = period
+        self.next = 0.0
+        self.counts: dict[str, int] = {}
+        self.cycles = 0
+
+    def log_teleop(self, now: float, enc: Any, target: Any, cmd: Any) -> None:
+        self.cycles += 1
+        if cmd.hold:
+            key = cmd.hold.name.lower() if cmd.hold.name else str(int(cmd.hold))
+            self.counts[key] = self.counts.get(key, 0) + 1
+        if now < self.next:
+            return
+        self.next = now + self.period
+        faulty = [f"{'L' if i < 8 else 'R'}{i % 8 + 1}" for i in range(16) if 2 <= int(enc.status[i]) <= 7]
+        held = ", ".join(f"{k} {v}" for k, v in sorted(self.counts.items())) or "none"
+        what = (
+            cmd.hold.name.lower() if cmd.hold and cmd.hold.name else ("following" if not cmd.hold else "hold")
+        )
+        extra = f" [{cmd.collision}]" if cmd.collision else ""
+        clamp = f" clamped {int(cmd.clamped.sum())}" if cmd.clamped.any() else ""
+        sys.stderr.write(
+            f"\r{self.cycles:8d} cycles  {what}{extra}{clamp}  held: {held}  "
+            f"faulty: {','.join(faulty) or '-'}\033[K"
+        )
+        sys.stderr.flush()
+
+
+class _Views:
+    """Several observers of each teleop cycle (the rerun view and the status line)."""
+
+    def __init__(self, *views: Any) -> None:
+        self.views = [v for v in views if v is not None]
+
+    def log_teleop(self, *a: Any) -> None:
+        for v in self.views:
+            v.log_teleop(*a)
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", default="sim", choices=("sim", "flexiv"), help="robot backend (default: sim)")
     add_robot_arguments(p, robot_alias=False)
@@ -157,7 +200,8 @@ def run(args: argparse.Namespace) -> int:
         view = open_view(args, robot, None)
         if view is not None and view.url and args.rrd:
             print(f"recording the view to {args.rrd}", file=sys.stderr)
-        tele = Teleop(robot, cal_map, backend, cfg, view=view)
+        status = StatusLine(robot) if sys.stderr.isatty() else None
+        tele = Teleop(robot, cal_map, backend, cfg, view=_Views(view, status) if status else view)
         if not args.no_rt and not try_realtime_priority():
             print(
                 "teleop: no real-time priority (needs root or CAP_SYS_NICE): expect ms of jitter on a busy "
@@ -180,6 +224,8 @@ def run(args: argparse.Namespace) -> int:
         transport.close()
         if view is not None:
             view.close()
+    if sys.stderr.isatty():
+        sys.stderr.write("\n")
     dt = 1.0 / cfg.rate_hz
     summary = {
         "cycles": stats.cycles,

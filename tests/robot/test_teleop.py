@@ -314,3 +314,22 @@ def test_flexiv_one_system_two_groups_and_bad_serials(robot):
     assert len(FakeFlexiv.instances) == 1
     b.send(np.zeros(14))
     assert set(FakeFlexiv.instances[0].sent[0]) == {flexivrdk.JointGroup.ARM_1, flexivrdk.JointGroup.ARM_2}
+
+
+def test_status_line_shows_holds_and_faulty_encoders(robot, capsys):
+    from airexo_host.teleop_cmd import StatusLine
+
+    line = StatusLine(robot, period=0.0)
+    enc = type("Enc", (), {"status": np.array([0, 0, 2, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 3, 0, 0])})()
+    n = robot.nq
+    from airexo_host.safety import Command
+
+    line.log_teleop(1.0, enc, None, Command(robot.home, np.zeros(n, bool), np.zeros(n, bool), Hold.FAULT))
+    line.log_teleop(
+        2.0,
+        enc,
+        None,
+        Command(robot.home, np.zeros(n, bool), np.zeros(n, bool), Hold.COLLISION, "left_link5 - table"),
+    )
+    err = capsys.readouterr().err
+    assert "faulty: L3,R6" in err and "fault 1" in err and "[left_link5 - table]" in err

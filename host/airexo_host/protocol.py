@@ -11,7 +11,7 @@ import math
 import struct
 import zlib
 from collections import Counter
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from enum import IntEnum
 from typing import ClassVar
@@ -569,7 +569,7 @@ DEVICE_TYPES = frozenset(t for t in MsgType if t < 0x80)
 HOST_TYPES = frozenset(t for t in MsgType if t >= 0x80)
 
 
-def _payload_parser(t: MsgType):  # -> Callable[[bytes], Message]
+def _payload_parser(t: MsgType) -> Callable[[bytes], Message]:
     return {
         MsgType.MSG_DEVICE_INFO: DeviceInfo.parse,
         MsgType.MSG_HEALTH: Health.parse,

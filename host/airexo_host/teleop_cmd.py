@@ -198,6 +198,10 @@ def run(args: argparse.Namespace) -> int:
             )
         backend.connect()
         view = open_view(args, robot, None)
+        if view is not None:
+            from airexo_host.view import ThreadedView
+
+            view = ThreadedView(view)  # rerun's logging off the control loop's thread
         if view is not None and view.url and args.rrd:
             print(f"recording the view to {args.rrd}", file=sys.stderr)
         status = StatusLine(robot) if sys.stderr.isatty() else None

@@ -282,8 +282,10 @@ class LiveView:
         if new:
             self._last_s = s
             self.log_sample(s, now=now)
-        elif not cmd.hold and not (cmd.clamped.any() and not getattr(self, "_last_clamped", False)):
-            return  # nothing new: the next sample logs the state
+        elif int(cmd.hold) == getattr(self, "_last_hold", 0) and not (
+            cmd.clamped.any() and not getattr(self, "_last_clamped", False)
+        ):
+            return  # nothing new (a 500 Hz loop would flood the view): the next sample logs the state
         self._set_time(None if s is None else int(s.t_mcu_us), now)
         for a in self.robot.arms:
             sl = self.robot.arm_slice(a)
@@ -319,3 +321,50 @@ class LiveView:
                 except subprocess.TimeoutExpired:
                     with contextlib.suppress(ProcessLookupError):
                         os.killpg(self._proc.pid, signal.SIGKILL)
+
+
+class _EncSnapshot:
+    __slots__ = ("last_sample", "status")
+
+    def __init__(self, last_sample: Any, status: np.ndarray) -> None:
+        self.last_sample = last_sample
+        self.status = status
+
+
+class ThreadedView:
+    """Runs a LiveView's logging on its own thread, so the control loop only queues a snapshot
+    (~µs) instead of waiting for ~30 rerun calls per frame. A backlog beyond ``max_backlog`` is
+    dropped and counted rather than delaying the loop."""
+
+    def __init__(self, view: LiveView, max_backlog: int = 2000) -> None:
+        import queue
+        import threading
+
+        self.view = view
+        self.url = view.url
+        self.dropped = 0
+        self.max_backlog = max_backlog
+        self._q: queue.SimpleQueue[Any] = queue.SimpleQueue()
+        # the loop waits at most this long for the interpreter lock the logging thread holds
+        sys.setswitchinterval(0.0002)
+        self._thread = threading.Thread(target=self._work, name="airexo-view", daemon=True)
+        self._thread.start()
+
+    def _work(self) -> None:
+        while True:
+            item = self._q.get()
+            if item is None:
+                return
+            self.view.log_teleop(*item)
+
+    def log_teleop(self, now: float, enc: Any, target: np.ndarray | None, cmd: Command) -> None:
+        if self._q.qsize() > self.max_backlog:
+            self.dropped += 1
+            return
+        snap = _EncSnapshot(enc.last_sample, np.array(enc.status, copy=True))
+        self._q.put((now, snap, None if target is None else target.copy(), cmd))
+
+    def close(self) -> None:
+        self._q.put(None)
+        self._thread.join(timeout=30)
+        self.view.close()

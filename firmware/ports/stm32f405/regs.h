@@ -152,6 +152,7 @@ enum { GPIO_PORT_A = 0, GPIO_PORT_B, GPIO_PORT_C, GPIO_PORT_D };
 #define IRQ_USART6 71u
 #define NUM_IRQS 82u
 
+#if defined(__arm__)
 static inline uint32_t irq_save(void)
 {
     uint32_t primask;
@@ -163,6 +164,12 @@ static inline void irq_restore(uint32_t primask)
 {
     __asm__ volatile("msr primask, %0" ::"r"(primask) : "memory");
 }
+#else
+/* Host build of the port for tests/firmware/ (registers in mapped memory, handlers called
+ * by the test): nothing interrupts it, so there is nothing to mask. */
+static inline uint32_t irq_save(void) { return 0; }
+static inline void irq_restore(uint32_t primask) { (void)primask; }
+#endif
 
 /* Clock a peripheral; the read-back makes the write land before the first access to the
  * peripheral (RM0090 §7.3.12 / errata 2.1.13: two cycles of delay after enabling). */

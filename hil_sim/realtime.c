@@ -76,58 +76,93 @@ static void drain_tx(int fd, bool *blocked)
     }
 }
 
-static void read_rx(int fd)
+/* Reads what the host sent into buf (at most the space the core's link buffer has). */
+static size_t read_host(int fd, uint8_t *buf, size_t max)
+{
+    const size_t space = SIM_HOST_BUF - g_sim.host_rx_count;
+    const ssize_t r = read(fd, buf, space < max ? space : max);
+    return r > 0 ? (size_t)r : 0u;
+}
+
+static void deliver_host(const uint8_t *buf, size_t n)
 {
     struct sim *s = &g_sim;
-    uint8_t buf[512];
-    const size_t space = SIM_HOST_BUF - s->host_rx_count;
-    if (space == 0) {
-        return;
-    }
-    const ssize_t r = read(fd, buf, space < sizeof buf ? space : sizeof buf);
-    for (ssize_t i = 0; i < r; i++) {
+    for (size_t i = 0; i < n; i++) {
         s->host_rx[(s->host_rx_head + s->host_rx_count) % SIM_HOST_BUF] = buf[i];
         s->host_rx_count++;
     }
 }
 
-static void rt_iteration(int fd, bool *blocked)
+/* One poll at the sim's now; returns when the next is due (hint or world event, on the grid). */
+static uint64_t rt_step(int fd, bool *blocked)
 {
     struct sim *s = &g_sim;
-    s->now_ns = mono_ns();
-    if (fd >= 0) {
-        read_rx(fd);
-    }
+    const uint64_t loop = (uint64_t)s->opt.loop_us * 1000u;
     sim_world_advance_now();
     const uint32_t hint = device_poll();
     s->st.polls++;
     if (fd >= 0) {
         drain_tx(fd, blocked);
     }
-    uint64_t sleep_ns = (uint64_t)hint * 1000u;
-    const uint64_t now = mono_ns();
-    const uint64_t ev = sim_world_next_wake();
-    if (ev != UINT64_MAX) {
-        const uint64_t d = ev > now ? ev - now : 0;
-        sleep_ns = d < sleep_ns ? d : sleep_ns;
+    uint64_t next = s->now_ns + loop;
+    if (hint > 0u) {
+        const uint64_t cand = s->now_ns + (uint64_t)hint * 1000u;
+        const uint64_t ev = sim_world_next_wake();
+        const uint64_t target = cand < ev ? cand : ev;
+        if (target > next) {
+            next = s->now_ns + (target - s->now_ns + loop - 1u) / loop * loop;
+        }
     }
+    return next;
+}
+
+/* One wake-up: catch the simulation up to the wall clock, take the host's bytes, sleep until
+ * the next event. Catching up replays every event at its own time with a poll there, as in
+ * virtual time, so a late wake-up (the host's scheduler) never changes what the core sees:
+ * e.g. the driver goes off when the request has left, not when the sim happens to wake.
+ * Once caught up nothing is due before `next`, so the clock may stand at the wall clock:
+ * host bytes (a ping) are taken at the time they were read. */
+static void rt_iteration(int fd, bool *blocked)
+{
+    struct sim *s = &g_sim;
+    /* Host bytes present now arrived by `real`: the core gets them at that time, after the
+     * events before it (a ping's t_rx is then never earlier than its arrival). */
+    uint8_t in[512];
+    const size_t n_in = fd >= 0 ? read_host(fd, in, sizeof in) : 0u;
+    const uint64_t real = mono_ns();
+    uint64_t next = rt_step(fd, blocked);
+    while (next <= real) {
+        s->now_ns = next;
+        next = rt_step(fd, blocked);
+    }
+    if (real > s->now_ns) {
+        s->now_ns = real;
+    }
+    if (n_in > 0) {
+        deliver_host(in, n_in);
+        next = rt_step(fd, blocked);
+    }
+    const uint64_t t = mono_ns();
+    uint64_t sleep_ns = next > t ? next - t : 0;
     sleep_ns = sleep_ns < MAX_SLEEP_NS ? sleep_ns : MAX_SLEEP_NS;
-    if (sleep_ns == 0) {
-        return;
+    if (sleep_ns > 0) {
+        struct timespec ts = {0, (long)sleep_ns};
+        if (fd >= 0) {
+            struct pollfd p = {fd, (short)(POLLIN | (*blocked ? POLLOUT : 0)), 0};
+            ppoll(&p, 1, &ts, NULL);
+        } else {
+            nanosleep(&ts, NULL);
+        }
     }
-    struct timespec ts = {0, (long)sleep_ns};
-    if (fd >= 0) {
-        struct pollfd p = {fd, (short)(POLLIN | (*blocked ? POLLOUT : 0)), 0};
-        ppoll(&p, 1, &ts, NULL);
-    } else {
-        nanosleep(&ts, NULL);
-    }
+    const uint64_t r = mono_ns();
+    s->now_ns = next < r ? next : r; /* late: replay from the event; early (input): now */
 }
 
 int sim_run_realtime(char *err, size_t err_len)
 {
     struct sim *s = &g_sim;
     bool blocked = false;
+    s->now_ns = mono_ns();
     /* Wake-ups of 10-100 us must not be rounded up by the default 50 us timer slack. */
     prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
     /* Let the core take the sim's configuration before a host is attached, so a refusal is

@@ -143,6 +143,9 @@ uint64_t sim_world_next_wake(void)
 {
     /* Like world_next_event, but a reply counts once, when whole: the core reads a reply's
      * bytes in one go, so waking per byte would only add scheduler latency. */
+    if (g_sim.host_rx_count > 0u) {
+        return g_sim.now_ns;
+    }
     uint64_t t = UINT64_MAX;
     for (unsigned b = 0; b < AX_MAX_BUSES; b++) {
         const uint64_t a = uart_next_tx(&g_sim.uart[b]);

@@ -140,7 +140,7 @@ OTHER_TYPES = {"CRC16", "CRC32", "COBS", "MODBUS_REQUEST", "CAN", "INVALID"}
 def test_the_file_holds_only_known_vector_types_and_covers_every_message() -> None:
     types = {v["type"] for v in load()}  # fails, not skips, when the file is missing
     assert types <= MESSAGE_TYPES | OTHER_TYPES, (
-        f"vector types the host does not check: {types - MESSAGE_TYPES}"
+        f"vector types the host does not check: {types - MESSAGE_TYPES - OTHER_TYPES}"
     )
     assert MESSAGE_TYPES <= types, f"message types without a vector: {MESSAGE_TYPES - types}"
     assert len({v["name"] for v in ALL}) == len(ALL), "vector names must be unique"

@@ -16,6 +16,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "stream": ("airexo_host.stream_cmd", "stream encoder samples from the exoskeleton (default: the sim)"),
     "cad": ("airexo_host.cad_cmd", "generate the exoskeleton CAD (STEP, STL, URDF, BOM) for a robot"),
     "robot": ("airexo_host.robot_cmd", "robot models: joint limits, flange poses, collision checks"),
+    "record": ("airexo_host.record_cmd", "record demonstrations (in the wild or teleoperated) into episodes"),
+    "export": ("airexo_host.export_cmd", "export episodes as a LeRobotDataset v3.0 (parquet + mp4)"),
+    "train": ("airexo_host.train_cmd", "train a policy (ACT pretrain/finetune, VINN) on episodes"),
+    "run-policy": ("airexo_host.run_policy_cmd", "run a trained policy on the robot (sim or Flexiv)"),
     "calibrate": ("airexo_host.calibrate_cmd", "calibrate the exoskeleton against a robot pose (Eq. 1)"),
     "teleop": ("airexo_host.teleop_cmd", "teleoperate a robot (sim or Flexiv) with safety checks"),
 }

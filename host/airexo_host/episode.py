@@ -1,0 +1,428 @@
+"""Episode format: one directory per demonstration, append-only files, index rebuilt on load.
+
+    <episode>/meta.json       what was recorded (mode, task, calibration, robot, cameras); rewritten
+                              atomically at start ("recording") and at the end ("complete")
+    <episode>/encoders.bin    fixed 104-byte records, one per encoder sample (ENC_DTYPE)
+    <episode>/robot.bin       fixed records, one per teleop cycle (robot_dtype(nq)), teleop mode only
+    <episode>/cam_<name>.bin  one record per camera frame: header (FRAME_HDR) + encoded image bytes
+
+Every file only ever grows, and the writer flushes and fsyncs them at least every ``sync_s``
+(default 0.5 s), so a recorder killed at any moment leaves an episode whose loss is bounded by
+that period: a torn last record is ignored on load (``Episode.torn_bytes`` says how much), a
+meta.json still saying "recording" marks the episode as interrupted but loadable.
+docs/dataset.md is the prose version of this file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import struct
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+FORMAT = "airexo-episode"
+FORMAT_VERSION = 1
+NUM_SLOTS = 16
+
+ENC_DTYPE = np.dtype(
+    [
+        ("t_host", "<f8"),  # host time.monotonic() s of the MCU timestamp (clock map); nan if unsynced
+        ("t_mcu_us", "<i8"),  # unwrapped MCU microseconds
+        ("seq", "<i8"),  # unwrapped sample sequence number (gaps = dropped samples)
+        ("raw", "<u2", (NUM_SLOTS,)),  # fraction of a turn * 65536
+        ("age_us", "<u2", (NUM_SLOTS,)),
+        ("status", "u1", (NUM_SLOTS,)),  # 0 = OK; anything else is not a valid fresh angle
+    ]
+)
+assert ENC_DTYPE.itemsize == 104
+
+# magic, payload length, t_host (capture time), frame number from the camera
+FRAME_HDR = struct.Struct("<4sIdQ")
+FRAME_MAGIC = b"AXF1"
+
+
+def robot_dtype(nq: int, ng: int = 0) -> np.dtype:
+    return np.dtype(
+        [
+            ("t_host", "<f8"),
+            ("q_cmd", "<f8", (nq,)),  # what the safety layer sent this cycle
+            ("q_meas", "<f8", (nq,)),  # what the robot reported
+            ("width_cmd", "<f8", (ng,)),  # gripper width sent per arm in meta robot.grippers (nan: none)
+            ("hold", "<u4"),  # safety.Hold flags (0: the command followed the target)
+        ]
+    )
+
+
+class EpisodeError(ValueError):
+    """An episode directory that cannot be read; one line naming the file and what to do."""
+
+
+def _write_json_atomic(path: Path, doc: dict[str, Any]) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w") as f:
+        json.dump(doc, f, indent=1, allow_nan=False, default=_json_default)
+        f.write("\n")
+        f.flush()
+        os.fsync(f.fileno())
+    tmp.replace(path)
+    _fsync_dir(path.parent)
+
+
+def _json_default(x: Any) -> Any:
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, np.generic):
+        return x.item()
+    raise TypeError(f"{type(x).__name__} is not JSON serialisable")
+
+
+def _fsync_dir(path: Path) -> None:
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass  # some filesystems refuse fsync on a directory; the files themselves are synced
+    finally:
+        os.close(fd)
+
+
+class EpisodeWriter:
+    """Appends one episode. ``meta`` is stored as given, plus format fields and the final counts."""
+
+    def __init__(self, path: str | Path, meta: dict[str, Any], sync_s: float = 0.5) -> None:
+        self.path = Path(path)
+        if self.path.exists():
+            raise EpisodeError(f"episode {self.path} already exists: pick another name or directory")
+        self.path.mkdir(parents=True)
+        self.sync_s = sync_s
+        self.meta = {
+            "format": FORMAT,
+            "version": FORMAT_VERSION,
+            "status": "recording",
+            "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+            **meta,
+        }
+        self.meta.setdefault("cameras", [])
+        rob = self.meta.get("robot", {})
+        self.nq = int(rob.get("nq", 0)) if self.meta.get("mode") == "teleop" else 0
+        self.grippers = list(rob.get("grippers", []))
+        self.counts = {"samples": 0, "robot": 0, "frames": {}}
+        self._enc = open(self.path / "encoders.bin", "ab")
+        self._robot = open(self.path / "robot.bin", "ab") if self.nq else None
+        self._cams: dict[str, Any] = {}
+        for cam in self.meta["cameras"]:
+            self._cams[cam["name"]] = open(self.path / f"cam_{cam['name']}.bin", "ab")
+            self.counts["frames"][cam["name"]] = 0
+        self._rdt = robot_dtype(self.nq, len(self.grippers)) if self.nq else None
+        _write_json_atomic(self.path / "meta.json", self.meta)
+        self._last_sync = time.monotonic()
+        self.closed = False
+
+    # ---- appending -------------------------------------------------------------------------------
+    def add_samples(self, samples: Iterable[Any]) -> None:
+        """Stream samples (protocol.Sample: seq, t_mcu_us, raw, age_us, status, t_host)."""
+        samples = list(samples)
+        if not samples:
+            return
+        rec = np.zeros(len(samples), ENC_DTYPE)
+        for i, s in enumerate(samples):
+            rec[i] = (s.t_host, s.t_mcu_us, s.seq, s.raw, s.age_us, s.status)
+        self.add_encoder_records(rec)
+
+    def add_encoder_records(self, rec: np.ndarray) -> None:
+        self._enc.write(np.ascontiguousarray(rec, ENC_DTYPE).tobytes())
+        self.counts["samples"] += len(rec)
+
+    def add_robot(
+        self,
+        t_host: float,
+        q_cmd: np.ndarray,
+        q_meas: np.ndarray,
+        hold: int = 0,
+        widths: dict[str, float] | None = None,
+    ) -> None:
+        if self._robot is None or self._rdt is None:
+            raise EpisodeError("robot rows need an episode with mode 'teleop' and robot.nq in its meta")
+        rec = np.zeros(1, self._rdt)
+        w = [(widths or {}).get(a, np.nan) for a in self.grippers]
+        rec[0] = (t_host, q_cmd, q_meas, w, int(hold))
+        self._robot.write(rec.tobytes())
+        self.counts["robot"] += 1
+
+    def add_frame(self, camera: str, t_host: float, frame_no: int, data: bytes) -> None:
+        """One encoded image (the codec named in the camera's meta entry)."""
+        f = self._cams.get(camera)
+        if f is None:
+            raise EpisodeError(
+                f"camera {camera!r} is not in this episode's meta (cameras: {list(self._cams)})"
+            )
+        f.write(FRAME_HDR.pack(FRAME_MAGIC, len(data), float(t_host), int(frame_no)) + data)
+        self.counts["frames"][camera] += 1
+
+    # ---- durability ------------------------------------------------------------------------------
+    def _files(self) -> list[Any]:
+        return [f for f in (self._enc, self._robot, *self._cams.values()) if f is not None]
+
+    def sync(self) -> None:
+        for f in self._files():
+            f.flush()
+            os.fsync(f.fileno())
+        self._last_sync = time.monotonic()
+
+    def sync_if_due(self, now: float | None = None) -> bool:
+        now = time.monotonic() if now is None else now
+        if now - self._last_sync >= self.sync_s:
+            self.sync()
+            return True
+        return False
+
+    def close(self, status: str = "complete", extra: dict[str, Any] | None = None) -> Path:
+        if self.closed:
+            return self.path
+        self.sync()
+        for f in self._files():
+            f.close()
+        self.meta["status"] = status
+        self.meta["ended"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+        self.meta["counts"] = self.counts
+        if extra:
+            self.meta.update(extra)
+        _write_json_atomic(self.path / "meta.json", self.meta)
+        self.closed = True
+        return self.path
+
+    def discard(self, trash: Path) -> Path:
+        """Close and move the episode into ``trash`` (kept, never deleted: discarding is undoable)."""
+        self.close("discarded")
+        trash.mkdir(parents=True, exist_ok=True)
+        dest = trash / f"{self.path.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+        shutil.move(str(self.path), dest)
+        return dest
+
+
+@dataclass
+class CameraStream:
+    name: str
+    meta: dict[str, Any]
+    path: Path
+    t_host: np.ndarray  # (F,) capture times
+    frame_no: np.ndarray  # (F,) the camera's own frame numbers (gaps = frames it dropped)
+    offsets: np.ndarray  # (F,) byte offset of each frame's payload
+    lengths: np.ndarray
+    torn_bytes: int = 0
+
+    def __len__(self) -> int:
+        return len(self.t_host)
+
+    def encoded(self, i: int) -> bytes:
+        with open(self.path, "rb") as f:
+            f.seek(int(self.offsets[i]))
+            return f.read(int(self.lengths[i]))
+
+    def frame(self, i: int) -> np.ndarray:
+        """Frame ``i`` as an (H, W, 3) uint8 RGB array."""
+        return decode_image(self.encoded(i), self.meta.get("codec", "png"))
+
+    def frames(self, idx: Iterable[int]) -> np.ndarray:
+        with open(self.path, "rb") as f:
+            out = []
+            for i in idx:
+                f.seek(int(self.offsets[i]))
+                out.append(decode_image(f.read(int(self.lengths[i])), self.meta.get("codec", "png")))
+        return np.stack(out) if out else np.zeros((0, 0, 0, 3), np.uint8)
+
+
+def _scan_frames(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+    data = path.read_bytes() if path.exists() else b""
+    t, no, off, ln = [], [], [], []
+    pos = 0
+    h = FRAME_HDR.size
+    while pos + h <= len(data):
+        magic, n, ts, fno = FRAME_HDR.unpack_from(data, pos)
+        if magic != FRAME_MAGIC or pos + h + n > len(data):
+            break  # a torn or garbled tail: everything before it is intact
+        t.append(ts)
+        no.append(fno)
+        off.append(pos + h)
+        ln.append(n)
+        pos += h + n
+    return (
+        np.asarray(t, np.float64),
+        np.asarray(no, np.int64),
+        np.asarray(off, np.int64),
+        np.asarray(ln, np.int64),
+        len(data) - pos,
+    )
+
+
+def _read_records(path: Path, dtype: np.dtype) -> tuple[np.ndarray, int]:
+    if not path.exists():
+        return np.zeros(0, dtype), 0
+    data = path.read_bytes()
+    n = len(data) // dtype.itemsize
+    return np.frombuffer(data[: n * dtype.itemsize], dtype).copy(), len(data) - n * dtype.itemsize
+
+
+@dataclass
+class Episode:
+    path: Path
+    meta: dict[str, Any]
+    enc: np.ndarray  # ENC_DTYPE records
+    robot: np.ndarray | None  # robot_dtype records (teleop), else None
+    cameras: dict[str, CameraStream] = field(default_factory=dict)
+    torn_bytes: int = 0  # bytes of torn last records ignored (an interrupted recording)
+
+    @property
+    def mode(self) -> str:
+        return str(self.meta.get("mode", "wild"))
+
+    @property
+    def complete(self) -> bool:
+        return self.meta.get("status") == "complete"
+
+    @property
+    def duration_s(self) -> float:
+        t = self.enc["t_host"]
+        t = t[np.isfinite(t)]
+        return float(t[-1] - t[0]) if len(t) > 1 else 0.0
+
+    @property
+    def dropped_samples(self) -> int:
+        seq = self.enc["seq"]
+        return int(max(0, seq[-1] - seq[0] + 1 - len(seq))) if len(seq) else 0
+
+    @classmethod
+    def load(cls, path: str | Path) -> Episode:
+        path = Path(path)
+        mp = path / "meta.json"
+        if not mp.is_file():
+            raise EpisodeError(f"{path} is not an episode (no meta.json): give a directory written by record")
+        try:
+            meta = json.loads(mp.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise EpisodeError(
+                f"{mp}: not valid JSON ({exc}); the data files are intact, fix or restore it"
+            ) from None
+        if meta.get("format") != FORMAT:
+            raise EpisodeError(f"{mp}: field 'format' is {meta.get('format')!r}, expected {FORMAT!r}")
+        if meta.get("version") != FORMAT_VERSION:
+            raise EpisodeError(
+                f"{mp}: field 'version' is {meta.get('version')!r}, this software reads {FORMAT_VERSION}"
+            )
+        enc, torn = _read_records(path / "encoders.bin", ENC_DTYPE)
+        robot = None
+        if meta.get("mode") == "teleop":
+            nq = int(meta.get("robot", {}).get("nq", 0))
+            if nq <= 0:
+                raise EpisodeError(f"{mp}: a teleop episode needs field 'robot.nq' > 0")
+            ng = len(meta.get("robot", {}).get("grippers", []))
+            robot, t2 = _read_records(path / "robot.bin", robot_dtype(nq, ng))
+            torn += t2
+        cams = {}
+        for cm in meta.get("cameras", []):
+            name = cm["name"]
+            p = path / f"cam_{name}.bin"
+            t, no, off, ln, t3 = _scan_frames(p)
+            cams[name] = CameraStream(name, cm, p, t, no, off, ln, t3)
+            torn += t3
+        return cls(path, meta, enc, robot, cams, torn)
+
+    # ---- joint space -----------------------------------------------------------------------------
+    def calibrated_map(self) -> Any:
+        """The episode's Eq. 1 mapping (calib.CalibratedMap) from its own calibration and robot limits."""
+        from .calib import Calibration, CalibrationError
+
+        cal_doc = self.meta.get("calibration")
+        rob = self.meta.get("robot") or {}
+        if not cal_doc or "lower" not in rob or "upper" not in rob:
+            raise EpisodeError(
+                f"{self.path}: no calibration/robot limits in meta.json, so its encoder readings cannot "
+                f"be mapped into joints: record with --calib FILE"
+            )
+        try:
+            cal = Calibration.from_dict(cal_doc, f"{self.path}/meta.json calibration")
+            return cal.compile(np.asarray(rob["lower"], float), np.asarray(rob["upper"], float))
+        except CalibrationError as exc:
+            raise EpisodeError(str(exc)) from None
+
+    def exo_joints(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(t_host (N,), q (N, nq) rad, ok (N, nq)): every sample through Eq. 1. ``ok`` is False where
+        the joint's encoder reading was not status OK; such values must not be used."""
+        m = self.calibrated_map()
+        q, _clipped, ok = m.joints_raw(self.enc["raw"], self.enc["status"])
+        return self.enc["t_host"].copy(), q, ok
+
+    def exo_grippers(self) -> tuple[np.ndarray, np.ndarray]:
+        """(widths (N, n_grippers) m, ok (N, n_grippers))."""
+        m = self.calibrated_map()
+        from .calib import RAW_TO_DEG
+
+        deg = self.enc["raw"].astype(np.float64) * RAW_TO_DEG
+        if not len(m.g_slots):
+            return np.zeros((len(deg), 0)), np.zeros((len(deg), 0), bool)
+        return m.gripper_widths(deg), self.enc["status"][:, m.g_slots] == 0
+
+    def joint_names(self) -> list[str]:
+        rob = self.meta.get("robot") or {}
+        return list(rob.get("joint_names", []))
+
+
+def list_episodes(paths: Iterable[str | Path]) -> list[Path]:
+    """Episode directories under each path (an episode itself, or a directory of episodes), sorted.
+    A discarded episode (in .trash) is never listed."""
+    out: list[Path] = []
+    for p in paths:
+        p = Path(p)
+        if (p / "meta.json").is_file():
+            out.append(p)
+        elif p.is_dir():
+            out += sorted(d for d in p.iterdir() if d.is_dir() and (d / "meta.json").is_file())
+        else:
+            raise EpisodeError(f"{p} is neither an episode nor a directory of episodes")
+    return out
+
+
+def next_episode_dir(root: Path, prefix: str = "episode") -> Path:
+    """``root/<prefix>_NNNNNN`` one past the highest existing (so a restarted recorder never overwrites)."""
+    root.mkdir(parents=True, exist_ok=True)
+    n = -1
+    for d in root.iterdir():
+        head, _, num = d.name.rpartition("_")
+        if head == prefix and num.isdigit():
+            n = max(n, int(num))
+    return root / f"{prefix}_{n + 1:06d}"
+
+
+# ---- image codecs ---------------------------------------------------------------------------------------
+def encode_image(rgb: np.ndarray, codec: str = "png", quality: int = 90) -> bytes:
+    import cv2
+
+    bgr = np.ascontiguousarray(rgb[..., ::-1])
+    if codec == "png":
+        ok, buf = cv2.imencode(".png", bgr, [cv2.IMWRITE_PNG_COMPRESSION, 1])
+    elif codec == "jpeg":
+        ok, buf = cv2.imencode(".jpg", bgr, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
+    else:
+        raise EpisodeError(f"unknown image codec {codec!r}: use png or jpeg")
+    if not ok:
+        raise EpisodeError(f"could not encode a {rgb.shape} image as {codec}")
+    return buf.tobytes()
+
+
+def decode_image(data: bytes, codec: str = "png") -> np.ndarray:
+    import cv2
+
+    img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+    if img is None:
+        raise EpisodeError(f"a {codec} frame could not be decoded (corrupt bytes)")
+    return np.ascontiguousarray(img[..., ::-1])

@@ -684,16 +684,30 @@ void sim_virtual_step(void)
 int sim_run_virtual(char *err, size_t err_len)
 {
     struct sim *s = &g_sim;
-    const double limit_s = s->opt.seconds > 0.0 ? s->opt.seconds : 3600.0 + (double)s->opt.samples * 0.1;
-    const uint64_t limit_ns = (uint64_t)(limit_s * 1e9);
+    const uint64_t limit_ns = s->opt.seconds > 0.0 ? (uint64_t)(s->opt.seconds * 1e9) : UINT64_MAX;
+    /* A core that stops streaming would keep the loop going forever: give up after 10 s
+     * (or 100 bound sweeps, if longer) of virtual time without a counted sample. */
+    const double bound = sim_bound_hz();
+    const double stall_s = bound > 0.0 && 100.0 / bound > 10.0 ? 100.0 / bound : 10.0;
+    const uint64_t stall_ns = (uint64_t)(stall_s * 1e9);
+    uint64_t seen = s->st.samples;
+    uint64_t progress_ns = s->now_ns;
     while (s->st.samples < s->opt.samples && !g_sim_stop) {
         if (s->st.config_refused) {
             snprintf(err, err_len, "the firmware refused the configuration: %s", s->st.refusal);
             return 2;
         }
         if (s->now_ns > limit_ns) {
-            snprintf(err, err_len, "virtual time limit %.1f s reached after %llu of %llu samples", limit_s,
-                     (unsigned long long)s->st.samples, (unsigned long long)s->opt.samples);
+            snprintf(err, err_len, "--seconds: virtual time limit %.3f s reached after %llu of %llu samples",
+                     s->opt.seconds, (unsigned long long)s->st.samples, (unsigned long long)s->opt.samples);
+            return 1;
+        }
+        if (s->st.samples != seen) {
+            seen = s->st.samples;
+            progress_ns = s->now_ns;
+        } else if (s->now_ns - progress_ns > stall_ns) {
+            snprintf(err, err_len, "no sample for %.1f s of virtual time after %llu of %llu samples: the core stopped"
+                     " streaming", stall_s, (unsigned long long)s->st.samples, (unsigned long long)s->opt.samples);
             return 1;
         }
         sim_virtual_step();

@@ -127,8 +127,32 @@ static void followed(void)
     T_EQ(g_sim.bus[3].n_slaves, 4);
 }
 
+/* STOP: no more samples (the sim gives up after 10 virtual seconds, saying why), START:
+ * streaming resumes and every reading is OK again. */
+static void stop_start(void)
+{
+    struct sim_options o;
+    sim_default_options(&o);
+    o.baud = 1000000;
+    o.silence_us = 35;
+    o.samples = 20;
+    char err[256];
+    T_CHECK(sim_setup(&o, err, sizeof err));
+    T_EQ(sim_run_virtual(err, sizeof err), 0);
+    T_CHECK(sim_host_send(AX_CMD_STOP, NULL, 0));
+    g_sim.opt.samples = g_sim.st.samples + 10u;
+    T_EQ(sim_run_virtual(err, sizeof err), 1);
+    T_CHECK(strstr(err, "stopped streaming") != NULL);
+    T_CHECK(g_sim.st.frames[AX_MSG_HEALTH] >= 9u); /* HEALTH still once a second */
+    const uint64_t samples = g_sim.st.samples;
+    T_CHECK(sim_host_send(AX_CMD_START, NULL, 0));
+    run_for(50);
+    T_EQ(g_sim.st.samples, samples + 50u);
+}
+
 int main(void)
 {
+    stop_start();
     refused("n_buses 0", no_buses, AX_CFG_F_N_BUSES);
     refused("silence 10 us at 1 Mbaud", short_silence, AX_CFG_F_SILENCE);
     refused("duplicate id", dup_id, AX_CFG_F_DUP_ID);

@@ -265,14 +265,17 @@ static void feed(uint8_t *acc, size_t *len, bool *overflow, const uint8_t *d, si
         }
         uint8_t body[AX_MAX_BODY];
         struct ax_frame f;
-        if (*len > 0 && !*overflow && ax_wire_decode(acc, *len, body, &f) == AX_FRAME_OK) {
+        if (*len == 0 && !*overflow) {
+            continue; /* an empty frame (extra delimiter) is legal and carries nothing */
+        }
+        if (!*overflow && ax_wire_decode(acc, *len, body, &f) == AX_FRAME_OK) {
             if (device_side) {
                 on_device_frame(&f);
             } else {
                 on_host_frame(&f);
             }
-        } else if (device_side) {
-            g_sim.st.bad_frames++;
+        } else if (device_side && (*len > 0 || *overflow)) {
+            g_sim.st.bad_frames++; /* an empty frame (00 00) is a resync mark, not an error */
         }
         *len = 0;
         *overflow = false;

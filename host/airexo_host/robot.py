@@ -31,8 +31,9 @@ DEFAULT_MARGIN = 0.02  # m: a configuration closer than this to a collision is r
 # Commands stay this far inside the hard joint limits: Flexiv's soft limits (FACTS.md, 5 deg), so
 # the controller never faults on a limit; applied to every arm model alike.
 SOFT_LIMIT_MARGIN = 0.0873
-# Two-finger gripper (Robotiq 2F-85 size): capsule along the flange axis, TCP at its tip.
-GRIPPER_SEGMENT = ((0.0, 0.0, 0.045), (0.0, 0.0, 0.12), 0.045)
+# Two-finger gripper (Robotiq 2F-85: ~0.15 m wide open, ~0.17 m long): one capsule round it
+# along the flange axis, TCP at the fingertips.
+GRIPPER_SEGMENT = ((0.0, 0.0, 0.07), (0.0, 0.0, 0.095), 0.075)
 GRIPPER_TCP = 0.165
 GRIPPER_MAX_WIDTH = 0.085  # m (FACTS.md: 2F-85 opens 0.085 m)
 

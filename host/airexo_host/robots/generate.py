@@ -18,6 +18,45 @@ HERE = Path(__file__).resolve().parent
 PI = math.pi
 
 
+Segment = tuple[tuple[float, float, float], tuple[float, float, float], float]
+
+# Capsules fitted to the collision meshes of example-robot-data 6.0.0 (BSD-3; Franka's and UR's
+# own meshes), expressed in this file's link frames: the smallest-volume one or two capsules
+# that hold every mesh vertex, plus 5 mm. Rizon 4 and iiwa 14 have no public meshes here: their
+# capsules follow the link segments with radii from the vendors' outer dimensions.
+PANDA_FIT: dict[int, list[Segment]] = {
+    0: [((-0.03, -0.0013, 0.0659), (-0.0586, -0.0011, 0.0522), 0.1257)],
+    1: [
+        ((0.0181, -0.1049, 0.0237), (-0.0158, -0.1083, 0.0193), 0.0605),
+        ((0.003, -0.038, -0.0138), (-0.0015, 0.0137, -0.1529), 0.0934),
+    ],
+    2: [
+        ((-0.0012, -0.1378, -0.0117), (-0.0046, -0.014, -0.0019), 0.0924),
+        ((0.0006, 0.021, 0.1004), (0.0186, 0.0501, 0.0519), 0.0681),
+    ],
+    3: [((0.0708, 0.0559, -0.0042), (-0.0079, -0.0054, -0.0639), 0.0924)],
+    4: [((-0.0116, 0.0053, 0.0569), (-0.0914, 0.067, -0.004), 0.0933)],
+    5: [((0.0004, 0.0911, -0.0125), (-0.0018, -0.0034, -0.2153), 0.1016)],
+    6: [
+        ((-0.009, -0.0103, 0.0277), (0.0413, -0.0421, 0.0364), 0.0742),
+        ((0.097, 0.0663, -0.0009), (0.1223, -0.028, -0.0108), 0.0619),
+    ],
+    7: [((-0.0058, -0.0061, 0.0817), (0.0301, 0.0305, 0.0835), 0.0583)],
+}
+UR5_FIT: dict[int, list[Segment]] = {
+    0: [((0.0011, 0.0358, 0.0064), (0.0003, 0.0007, 0.0066), 0.08)],
+    1: [((0.0011, -0.0131, 0.0242), (0.0018, -0.0118, -0.0218), 0.088)],
+    2: [((-0.0004, -0.0004, 0.1518), (-0.4247, 0.0003, 0.152), 0.1056)],
+    3: [
+        ((-0.2879, -0.0015, 0.0172), (-0.0013, 0.0009, 0.031), 0.0771),
+        ((-0.3903, -0.0011, 0.0484), (-0.3867, 0.0006, -0.0251), 0.0482),
+    ],
+    4: [((0.0002, -0.0258, -0.0106), (-0.0003, 0.0356, -0.0059), 0.0577)],
+    5: [((0.0009, 0.024, -0.0124), (-0.0003, -0.0339, -0.006), 0.0603)],
+    6: [((-0.0002, -0.0056, -0.0102), (-0.0002, -0.001, -0.0097), 0.0512)],
+}
+
+
 @dataclass(frozen=True)
 class Joint:
     xyz: tuple[float, float, float]
@@ -38,9 +77,10 @@ class Arm:
     radii: list[float]  # capsule radius of link0 .. link(n); link n carries the flange segment
     base_radius: float
     home: tuple[float, ...]
-    extra: dict[int, list[tuple[tuple[float, float, float], tuple[float, float, float], float]]] = field(
+    extra: dict[int, list[Segment]] = field(
         default_factory=dict
-    )  # link index -> extra segments (p0, p1, radius) in that link's frame
+    )  # link -> more (p0, p1, radius) in its frame
+    fitted: dict[int, list[Segment]] | None = None  # link -> capsules fitted to meshes: replace the above
 
 
 def _rot(rpy: tuple[float, float, float]) -> np.ndarray:
@@ -129,6 +169,7 @@ def _panda() -> Arm:
         radii=[0.08, 0.07, 0.07, 0.065, 0.065, 0.06, 0.055, 0.05],
         base_radius=0.09,
         home=(0, -0.785, 0, -2.356, 0, 1.571, 0.785),
+        fitted=PANDA_FIT,
     )
 
 
@@ -151,12 +192,7 @@ def _ur5() -> Arm:
         radii=[0.075, 0.07, 0.065, 0.055, 0.05, 0.05, 0.045],
         base_radius=0.08,
         home=(0, -PI / 2, 0, -PI / 2, 0, 0),
-        # UR links are offset sideways from the DH segments: the shoulder and elbow housings.
-        extra={
-            1: [((0, 0, -0.07), (0, 0, 0.07), 0.07)],
-            2: [((0, 0, 0), (0, 0, 0.14), 0.065)],
-            3: [((0, 0, 0), (0, 0, 0.12), 0.055)],
-        },
+        fitted=UR5_FIT,
     )
 
 
@@ -227,12 +263,14 @@ def urdf(arm: Arm) -> str:
     for i in range(n + 1):
         nxt = arm.joints[i].xyz if i < n else arm.flange[0]
         segs = []
-        if i == 0:
-            segs.append(_cyl(np.zeros(3), np.array(nxt, float), arm.base_radius))
+        if arm.fitted is not None:
+            for p0, p1, r in arm.fitted[i]:
+                segs.append(_cyl(np.array(p0, float), np.array(p1, float), r))
         else:
-            segs.append(_cyl(np.zeros(3), np.array(nxt, float), arm.radii[i]))
-        for p0, p1, r in arm.extra.get(i, []):
-            segs.append(_cyl(np.array(p0, float), np.array(p1, float), r))
+            r = arm.base_radius if i == 0 else arm.radii[i]
+            segs.append(_cyl(np.zeros(3), np.array(nxt, float), r))
+            for p0, p1, r in arm.extra.get(i, []):
+                segs.append(_cyl(np.array(p0, float), np.array(p1, float), r))
         geo = "".join(segs)
         vis = geo.replace("<collision>", "<visual>").replace("</collision>", "</visual>")
         lines.append(f'  <link name="link{i}">{vis}{geo}</link>')

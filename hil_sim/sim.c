@@ -363,7 +363,7 @@ bool board_can_send(uint16_t id, const uint8_t *data, uint8_t len)
         s->can_free_at[m] = end;
         s->st.can_frames++;
         if (s->can_log != NULL) {
-            const uint64_t t_us = (s->opt.realtime ? start : start) / 1000u;
+            const uint64_t t_us = start / 1000u; /* world time: virtual from 0, real = CLOCK_MONOTONIC */
             fprintf(s->can_log, "(%llu.%06llu) can0 %03X#", (unsigned long long)(t_us / 1000000u),
                     (unsigned long long)(t_us % 1000000u), (unsigned)id);
             for (unsigned i = 0; i < len; i++) {

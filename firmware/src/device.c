@@ -61,6 +61,8 @@ static struct {
     /* CAN output: frames of one sample, sent in order over several polls */
     struct ax_can_frame can[AX_CAN_FRAMES_PER_SAMPLE];
     uint8_t can_next; /* == AX_CAN_FRAMES_PER_SAMPLE when nothing is pending */
+    bool tx_seen;     /* a frame has gone out since power-up */
+    uint32_t t_last_tx;
 } dev;
 
 static void default_config(struct ax_config *c)
@@ -91,6 +93,30 @@ const struct ax_config *device_config(void)
 static size_t wire_len(size_t payload_len)
 {
     return AX_HEADER_LEN + payload_len + AX_CRC_LEN + 2u;
+}
+
+/* A frame after a quiet link (or the first one) starts with an extra 0x00: a host that has just
+ * opened the port drops everything before its first delimiter, and on a quiet link that would
+ * be this very frame. Empty frames are ignored by receivers, so the extra byte is harmless. */
+#define IDLE_DELIM_US 2000u
+
+/* Writes one whole frame if it fits, else nothing; returns whether it was sent. */
+static bool host_send(uint8_t type, const uint8_t *payload, size_t len, uint32_t now)
+{
+    bool lead = !dev.tx_seen || (uint32_t)(now - dev.t_last_tx) >= IDLE_DELIM_US;
+    if (board_host_tx_space() < wire_len(len) + (lead ? 1u : 0u)) {
+        return false;
+    }
+    uint8_t wire[AX_MAX_WIRE + 1u];
+    size_t n = 0;
+    if (lead) {
+        wire[n++] = 0x00;
+    }
+    n += ax_frame_encode(type, payload, len, wire + n);
+    board_host_write(wire, n);
+    dev.tx_seen = true;
+    dev.t_last_tx = now;
+    return true;
 }
 
 static void queue_msg(uint8_t type, const uint8_t *payload, size_t len)
@@ -167,16 +193,14 @@ static bool flush_queue(void)
 {
     while (dev.q_count > 0) {
         struct ctrl_msg *m = &dev.q[dev.q_head];
-        if (board_host_tx_space() < wire_len(m->len)) {
-            return false;
-        }
+        uint32_t now = board_micros();
         if (m->type == AX_MSG_PONG) {
             /* t_tx is when the pong is handed to the link, not when it was queued */
-            ax_put_u32(&m->payload[8], board_micros());
+            ax_put_u32(&m->payload[8], now);
         }
-        uint8_t wire[AX_MAX_WIRE];
-        size_t n = ax_frame_encode(m->type, m->payload, m->len, wire);
-        board_host_write(wire, n);
+        if (!host_send(m->type, m->payload, m->len, now)) {
+            return false;
+        }
         dev.q_head = (uint8_t)((dev.q_head + 1u) % CTRL_QUEUE_LEN);
         dev.q_count--;
     }
@@ -432,14 +456,12 @@ static void emit_sample(uint32_t now)
     if (dev.cfg.flags & AX_CFG_FLAG_CAN) {
         send_can(&s);
     }
-    if (!flush_queue() || board_host_tx_space() < wire_len(AX_SAMPLE_LEN)) {
+    uint8_t p[AX_SAMPLE_LEN];
+    ax_sample_encode(&s, p);
+    if (!flush_queue() || !host_send(AX_MSG_SAMPLE, p, AX_SAMPLE_LEN, now)) {
         dev.samples_dropped++; /* never a partial frame; replies go first */
         return;
     }
-    uint8_t p[AX_SAMPLE_LEN];
-    uint8_t wire[AX_MAX_WIRE];
-    ax_sample_encode(&s, p);
-    board_host_write(wire, ax_frame_encode(AX_MSG_SAMPLE, p, AX_SAMPLE_LEN, wire));
     dev.samples_sent++;
 }
 

@@ -51,4 +51,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # `python -m airexo_host.cli` runs this file as a second module; the commands raise the
+    # CliError of airexo_host.cli, so call that module's main.
+    from airexo_host.cli import main as _main
+
+    sys.exit(_main())

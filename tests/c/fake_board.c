@@ -318,6 +318,10 @@ void fb_collect(void)
         if (fb.host_out[i] != 0) {
             continue;
         }
+        if (i == start) {
+            start = i + 1; /* an empty frame: the resync 0x00 the device puts after a quiet link */
+            continue;
+        }
         uint8_t body[AX_MAX_BODY];
         struct ax_frame f;
         if (ax_wire_decode(&fb.host_out[start], i - start, body, &f) == AX_FRAME_OK &&

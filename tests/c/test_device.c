@@ -101,7 +101,9 @@ static void test_boot_and_stream(void)
 {
     boot();
     fb_collect();
-    /* power-up: DEVICE_INFO first, streaming flag set, default configuration */
+    /* power-up: a 0x00 first (a host that just opened the port syncs on it, so DEVICE_INFO is
+     * not lost), then DEVICE_INFO, streaming flag set, default configuration */
+    CHECK(fb.host_out_len > 0 && fb.host_out[0] == 0x00);
     CHECK(fb_out.count >= 1);
     CHECK_EQ(fb_out.frame[0].type, AX_MSG_DEVICE_INFO);
     struct ax_device_info di;
@@ -576,11 +578,12 @@ static void test_host_link_full(void)
     struct ax_sample before;
     CHECK(last_sample(&before));
     size_t len0 = fb.host_out_len;
-    /* room for less than one sample frame (96 bytes): nothing may be written at all */
-    fb.host_space = AX_SAMPLE_LEN + 7;
+    /* room for less than one sample frame (96 bytes, 97 with the 0x00 that follows a quiet
+     * link): nothing may be written at all */
+    fb.host_space = AX_SAMPLE_LEN + 8;
     fb_run_for(300000);
     CHECK_EQ(fb.host_out_len, len0);
-    fb.host_space = AX_SAMPLE_LEN + 8; /* exactly one frame fits */
+    fb.host_space = AX_SAMPLE_LEN + 9; /* exactly one frame (after a quiet link) fits */
     fb_run_for(100000);
     fb_collect();
     CHECK_EQ(fb_out.bad, 0);

@@ -184,7 +184,7 @@ class Teleop:
         else:
             # follow each joint's turns from cycle to cycle (a joint near or beyond a full turn)
             self._near = self.map.unclipped(self.enc.deg, self._near)
-            target, _, ok = self.map.joints(self.enc.deg, near=self._near)
+            target, at_limit, ok = self.map.joints(self.enc.deg, near=self._near)
             self.last_target = target
             assert self.safety.last is not None
             max_step = None
@@ -192,6 +192,7 @@ class Teleop:
                 self.stats.ramp_cycles += 1
                 max_step = np.full(self.robot.nq, self.cfg.ramp_speed * self.dt)
             cmd = self.safety.step(target, ok, max_step)
+            cmd.clamped = cmd.clamped | at_limit  # the calibration's (task or robot) limit clipped it
             if self.ramping and cmd.hold == Hold.NONE and np.max(np.abs(target - cmd.q)) < self.cfg.ramp_done:
                 self.ramping = False
             if cmd.hold & Hold.COLLISION:

@@ -36,6 +36,7 @@ if TYPE_CHECKING:
 
 GREY = (170, 170, 180, 255)
 RED = (230, 40, 40, 255)
+ORANGE = (245, 150, 30, 255)
 SCENE = (120, 100, 80, 160)
 SLOT_NAMES = [f"{'L' if s < 8 else 'R'}{s % 8 + 1 if s % 8 < 7 else 'g'}" for s in range(16)]
 
@@ -134,7 +135,7 @@ class LiveView:
         self.robot_period = 1.0 / robot_hz
         self._next_robot = 0.0
         self._next_robot_mcu = 0.0
-        self._red: set[int] = set()
+        self._red: dict[int, tuple[int, int, int, int]] = {}
         self._proc: subprocess.Popen[bytes] | None = None
         self.url: str | None = None
         rr.init(app_id, spawn=False)
@@ -224,18 +225,30 @@ class LiveView:
         self.rr.set_time("host_time", duration=t_host)
 
     # ---- what gets logged ------------------------------------------------------------------------
-    def log_robot(self, q: np.ndarray, colliding: tuple[str, ...] = ()) -> None:
+    def log_robot(
+        self, q: np.ndarray, colliding: tuple[str, ...] = (), clamped: tuple[str, ...] = ()
+    ) -> None:
+        """Move every link; the links of a colliding pair red, links whose joint is held at a
+        limit (``clamped``: joint names) orange."""
         poses = self.robot.geometry_poses(q)
         for gi in self._moving:
             self._log_pose(gi, poses[gi])
         specs = self.robot.geometry_specs
-        red = {gi for gi, s in enumerate(specs) if s["name"] in colliding and s["kind"] == "capsule"}
-        for gi in red ^ self._red:  # only the links whose colour changes
-            self.rr.log(
-                f"{self._paths[gi]}/shape",
-                self.rr.Capsules3D.from_fields(colors=[RED if gi in red else GREY]),
-            )
-        self._red = red
+        at_limit = {j.replace("_joint", "_link") for j in clamped}
+        colour = {}
+        for gi, sp in enumerate(specs):
+            if sp["kind"] != "capsule":
+                continue
+            if sp["name"] in colliding:
+                colour[gi] = RED
+            elif sp["name"] in at_limit:
+                colour[gi] = ORANGE
+        for gi in set(colour) | set(self._red):  # only the links whose colour changes
+            if colour.get(gi) != self._red.get(gi):
+                self.rr.log(
+                    f"{self._paths[gi]}/shape", self.rr.Capsules3D.from_fields(colors=[colour.get(gi, GREY)])
+                )
+        self._red = colour
 
     def log_sample(self, s: Any, reader: Any = None, now: float | None = None) -> None:
         """One exoskeleton sample: angles, statuses, rate; the robot moved by --view-calib."""
@@ -307,7 +320,8 @@ class LiveView:
         if now >= self._next_robot or cmd.collision:
             self._next_robot = now + self.robot_period
             pair = tuple(cmd.collision.split(" - ")) if cmd.collision else ()
-            self.log_robot(cmd.q, pair)
+            clamped = tuple(n for n, c in zip(self.robot.joint_names, cmd.clamped, strict=True) if c)
+            self.log_robot(cmd.q, pair, clamped)
 
     def close(self) -> None:
         try:

@@ -98,6 +98,14 @@ def test_ramp_in_is_slow_then_follows(robot):
     clock.t += dt
     cmd = tele.cycle(clock(), [sample(q2, 5000)])
     assert cmd.q[3] - prev[3] == pytest.approx(robot.velocity[3] * 0.5 * dt)
+    # an exoskeleton beyond a joint limit: clamped there, and flagged
+    q3 = q2.copy()
+    q3[2] = 3.1  # past Rizon 4 joint 3's soft limit (3.0543 - 0.0873 rad)
+    for i in range(1, 2000):
+        clock.t += dt
+        cmd = tele.cycle(clock(), [sample(q3, 6000 + i)])
+    assert cmd.clamped[2] and not cmd.clamped[3] and cmd.q[2] == pytest.approx(robot.upper[2])
+    assert tele.stats.clamped > 0
 
 
 def test_watchdog_holds_on_a_stall_and_ramps_back(robot):

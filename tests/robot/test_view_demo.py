@@ -133,6 +133,7 @@ def test_collisions_and_holds_are_marked(tmp_path):
             f"{link} not marked"
         )
     assert max(n for e, n in colours.items() if e.startswith("/robot/left_link3_")) == 1
+    assert max(n for e, n in colours.items() if e.startswith("/robot/left_link4_")) >= 2  # joint 4 clamped
     assert rows[("/events", "TextLog:text")] >= 2  # the collision hold and the clamp
     assert (
         rows[("/teleop/flags", "Scalars:scalars")] == 2

@@ -9,6 +9,7 @@
 #ifndef HIL_SIM_SIM_H
 #define HIL_SIM_SIM_H
 
+#include <signal.h>
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -163,7 +164,6 @@ int sim_run_virtual(char *err, size_t err_len);
 int sim_run_realtime(char *err, size_t err_len);
 
 /* Set by SIGTERM / SIGINT: both run loops stop at the next iteration. */
-#include <signal.h>
 extern volatile sig_atomic_t g_sim_stop;
 
 /* Plays the world's line events up to g_sim.now_ns; the next one's time (UINT64_MAX: none). */

@@ -169,6 +169,15 @@ def run(args: argparse.Namespace) -> int:
         start_threshold=args.start_threshold,
         ramp_speed=args.ramp_speed,
     )
+    if args.robot == "flexiv":  # refuse a bad command line before starting anything
+        if robot.arm_model != "rizon4":
+            raise CliError(
+                f"--robot flexiv drives Flexiv Rizon arms: use --model rizon4, not {robot.arm_model}"
+            )
+        if not args.flexiv_sn:
+            raise CliError(
+                "--robot flexiv needs --flexiv-sn SERIAL (e.g. Rizon4-123456), one per arm or one system"
+            )
     transport, reader = open_source(args)
     backend: Any = None
     view = None
@@ -183,14 +192,6 @@ def run(args: argparse.Namespace) -> int:
         else:
             from airexo_host.backends.flexiv import FlexivRobot, parse_serials
 
-            if robot.arm_model != "rizon4":
-                raise CliError(
-                    f"--robot flexiv drives Flexiv Rizon arms: use --model rizon4, not {robot.arm_model}"
-                )
-            if not args.flexiv_sn:
-                raise CliError(
-                    "--robot flexiv needs --flexiv-sn SERIAL (e.g. Rizon4-123456), one per arm or one system"
-                )
             backend = FlexivRobot(
                 parse_serials(args.flexiv_sn, robot.arms),
                 robot.n_per_arm,

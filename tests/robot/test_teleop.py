@@ -341,3 +341,35 @@ def test_status_line_shows_holds_and_faulty_encoders(robot, capsys):
     )
     err = capsys.readouterr().err
     assert "faulty: L3,R6" in err and "fault 1" in err and "[left_link5 - table]" in err
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["teleop", "--calib", "/nonexistent/c.yaml"], "run `airexo-host calibrate` first"),
+        (["teleop", "--robot", "flexiv", "--calib", "CAL"], "needs --flexiv-sn"),
+        (["teleop", "--rate", "5000", "--calib", "CAL"], "--rate 5000 must be in"),
+        (["teleop", "--model", "panda", "--calib", "CAL"], "calibration is for robot 'rizon4', not 'panda'"),
+        (["calibrate", "--pose", "1,2", "--yes"], "--pose needs 7 values"),
+        (["calibrate", "--truth", "t.csv", "--yes"], "--truth goes with --replay"),
+        (["calibrate", "--fix", "left_joint9=1", "--yes"], "unknown joint 'left_joint9'"),
+    ],
+)
+def test_command_line_errors_are_one_line(robot, tmp_path, argv, message):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    cal = tmp_path / "c.yaml"
+    identity_cal(robot).save(cal)
+    argv = [str(cal) if a == "CAL" else a for a in argv]
+    r = subprocess.run(
+        [str(Path(sys.executable).with_name("airexo-host")), *argv],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=tmp_path,
+    )
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], r.stderr

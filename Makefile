@@ -1,7 +1,13 @@
 # AirExo: the two commands a new user needs are `make demo` and `make test`.
 # Everything they need is installed by the targets below (a local .venv, Debian packages).
 SHELL := /bin/bash
-PY_BOOT ?= $(shell pyenv which python3.12 2>/dev/null || command -v python3.12 || command -v python3)
+# Python 3.12 where it exists (flexivrdk ships 3.10/3.12 wheels only): a pyenv-installed 3.12 even when
+# it is not pyenv's global version, else python3.12 on PATH, else python3 (3.11+).
+PY_BOOT ?= $(shell ls -d $$(pyenv root 2>/dev/null || echo /nonexistent)/versions/3.12*/bin/python3.12 2>/dev/null | tail -1 \
+             || true)
+ifeq ($(PY_BOOT),)
+PY_BOOT := $(shell command -v python3.12 || command -v python3)
+endif
 VENV := .venv
 PY := $(VENV)/bin/python
 BUILD := build

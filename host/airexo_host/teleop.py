@@ -230,12 +230,15 @@ class Teleop:
         stop: threading.Event | None = None,
         duration: float | None = None,
         place_robot: bool = False,
+        on_start: Callable[[], None] | None = None,
     ) -> TeleopStats:
         stop = stop or threading.Event()
         self.wait_for_encoders(poll)
         if place_robot:
             self.place_robot_at_exoskeleton(poll)
         self.begin()
+        if on_start is not None:
+            on_start()  # the gate is open: from here the robot follows
         t0 = self.clock()
         next_t = t0
         prev: float | None = None

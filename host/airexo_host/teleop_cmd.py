@@ -213,13 +213,17 @@ def run(args: argparse.Namespace) -> int:
                 "machine",
                 file=sys.stderr,
             )
-        print(
-            f"teleop: {args.robot} {robot.arm_model} x{len(robot.arms)} at {cfg.rate_hz:g} Hz, "
-            f"Ctrl-C to stop",
-            file=sys.stderr,
-        )
+
+        def started() -> None:
+            print(
+                f"teleop: {args.robot} {robot.arm_model} x{len(robot.arms)} at {cfg.rate_hz:g} Hz, "
+                f"following the exoskeleton; Ctrl-C to stop",
+                file=sys.stderr,
+                flush=True,
+            )
+
         place = args.robot == "sim" and args.sim_start == "exo"
-        stats = tele.run(lambda: reader.poll(0.0), stop, args.seconds, place_robot=place)
+        stats = tele.run(lambda: reader.poll(0.0), stop, args.seconds, place_robot=place, on_start=started)
     except (TeleopError, BackendError) as exc:
         raise CliError(str(exc)) from None
     finally:

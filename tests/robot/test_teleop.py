@@ -373,3 +373,63 @@ def test_command_line_errors_are_one_line(robot, tmp_path, argv, message):
     assert r.returncode == 2, r.stderr
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], r.stderr
+
+
+def test_ctrl_c_ends_teleop_cleanly(robot, tmp_path):
+    """A real SIGINT to `airexo-host teleop` on the sim: exit 0 within a second or two, with the
+    summary, and the simulator stopped with it."""
+    import json
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    from airexo_host.transport.sim import find_sim
+
+    host = str(Path(sys.executable).with_name("airexo-host"))
+    cap, truth, cal = tmp_path / "c.bin", tmp_path / "t.csv", tmp_path / "c.yaml"
+    subprocess.run(
+        [
+            str(find_sim()),
+            "--virtual",
+            "--samples",
+            "100",
+            "--seed",
+            "1",
+            "--capture",
+            str(cap),
+            "--truth",
+            str(truth),
+        ],
+        check=True,
+        capture_output=True,
+        timeout=60,
+    )
+    subprocess.run(
+        [host, "calibrate", "--replay", str(cap), "--truth", str(truth), "--yes", "--out", str(cal)],
+        check=True,
+        capture_output=True,
+        timeout=60,
+    )
+    p = subprocess.Popen(
+        [host, "teleop", "--calib", str(cal), "--sim-seed", "1", "--summary-json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        t_end = time.monotonic() + 30
+        line = ""
+        while "Ctrl-C to stop" not in line and time.monotonic() < t_end and p.poll() is None:
+            line = p.stderr.readline()
+        assert "Ctrl-C to stop" in line, p.stderr.read()
+        time.sleep(0.5)  # the loop is running: the line comes when the start gate has opened
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=10)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 0, err
+    summary = json.loads(out.strip().splitlines()[-1])
+    assert summary["cycles"] > 100

@@ -20,8 +20,11 @@ TEST_PREREQS :=# built before the tests run (e.g. the ARM image)
 
 -include mk/*.mk
 
+# The simulated exoskeleton streamed for 5 s, then sim -> calibration -> teleop of the sim robot
+# with the live view saved to an .rrd (mk/robot.mk: demo-teleop).
 demo: setup native
 	$(VENV)/bin/airexo-host stream --seconds 5
+	@$(MAKE) --no-print-directory demo-teleop
 
 test: setup native $(TEST_PREREQS)
 	cd $(BUILD) && ctest --output-on-failure

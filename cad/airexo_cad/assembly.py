@@ -86,13 +86,16 @@ def mm_origin(j: K.Joint, scale: float) -> np.ndarray:
 
 
 def _module_frames(robot: K.Robot, origins: list[np.ndarray]) -> list[Module]:
+    """Place each module on its joint axis with the pre-joint toward the parent and the post-joint toward
+    the child (module_shift_mm slides it along the axis, which changes nothing kinematically)."""
     modules = []
     prev_post = np.zeros(3)  # connection point toward the base, in the previous frame
     for i, j in enumerate(robot.joints, start=1):
         o = origins[i - 1]
-        c = (np.linalg.inv(o) @ np.append(prev_post, 1.0))[:3]  # in this joint's frame
+        parent = (np.linalg.inv(o) @ np.append(prev_post, 1.0))[:3]  # in this joint's frame
+        child = origins[i][:3, 3]  # next joint (or the flange) in this joint's frame
         a = np.asarray(j.axis, float)
-        sign = 1 if float(c @ a) <= 0 else -1  # pre-joint faces the parent
+        sign = 1 if float((child - parent) @ a) >= 0 else -1
         z_local = sign * a
         m = K.transform(K.align_z(z_local), -j.module_shift_mm * z_local)
         modules.append(Module(i, m, sign, module_setting(sign, j.lower, j.upper)))
@@ -107,9 +110,11 @@ def _face(frame: np.ndarray, z: float) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return centre, normal, frame[:3, 0]
 
 
-def _linkage(name: str, index: int, start: tuple, end: tuple, span: float) -> Linkage:
+def _linkage(
+    name: str, index: int, start: tuple, end: tuple, span: float, cases: list[np.ndarray]
+) -> Linkage:
     (p0, n0, x0), (p3, n3, x3) = start, end
-    pts = P.route(p0, n0, p3, n3)
+    pts = P.route(p0, n0, p3, n3, cases)
     hw: Counter = Counter()
     plate0, holes0 = P.flange_plate(p0, n0, x0, hw)
     plate3, holes3 = P.flange_plate(p3, n3, x3, hw)
@@ -151,17 +156,20 @@ def build_arm(robot: K.Robot, scale: float) -> Arm:
     m1 = origins[0] @ modules[0].placement
     start = (np.zeros(3), np.array([0, 0, 1.0]), np.array([1.0, 0, 0]))
     links.append(
-        _linkage("link_0", 0, start, _face(m1, S.PRE_FACE_Z), float(np.linalg.norm(origins[0][:3, 3])))
+        _linkage("link_0", 0, start, _face(m1, S.PRE_FACE_Z), float(np.linalg.norm(origins[0][:3, 3])), [m1])
     )
     for i in range(1, n + 1):
         mi = modules[i - 1].placement
         start = _face(mi, S.POST_FACE_Z)
+        cases = [mi]
         if i < n:
-            end = _face(origins[i] @ modules[i].placement, S.PRE_FACE_Z)
+            cases.append(origins[i] @ modules[i].placement)
+            end = _face(cases[-1], S.PRE_FACE_Z)
         else:  # to the gripper handle's mount face at the flange
             f = origins[n]
             end = (f[:3, 3], -f[:3, 2], f[:3, 0])
-        links.append(_linkage(f"link_{i}", i, start, end, float(np.linalg.norm(origins[i][:3, 3]))))
+        span = float(np.linalg.norm(origins[i][:3, 3]))
+        links.append(_linkage(f"link_{i}", i, start, end, span, cases))
     return Arm(robot, scale, origins, modules, links)
 
 
@@ -255,7 +263,7 @@ def base_frame() -> PartModel:
         holes.append(Solid.make_cylinder(S.M3_INSERT_R, 5.5, Plane(origin=(1, y, z), z_dir=(-1, 0, 0))))
         hw["insert_m3"] += 1
         hw["standoff_m3x10"] += 1
-        hw["screw_m3x6"] += 2
+        hw["screw_m3x6"] += 1  # holds the board on the standoff
     for y in (-40.0, 40.0):  # lightening windows either side of the board
         holes.append(box(-7, 1, y - 15, y + 15, -70, 10))
     for y in (-70.0, 70.0):  # slots for the vest straps

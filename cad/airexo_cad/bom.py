@@ -31,7 +31,7 @@ CATALOGUE: dict[str, tuple[str, str, float]] = {
     "screw_m3x16": ("M3 x 16 socket head cap screw, steel", "pc", 0.04),
     "set_screw_m3x6": ("M3 x 6 cup-point set screw (grub screw)", "pc", 0.04),
     "nut_m3": ("M3 hex nut, steel", "pc", 0.01),
-    "standoff_m3x10": ("M3 x 10 mm nylon standoff, female-female", "pc", 0.05),
+    "standoff_m3x10": ("M3 x 10 mm nylon standoff, male-female (screws into the base insert)", "pc", 0.05),
     "thumb_screw_m4": ("M4 x 16 knurled thumb screw", "pc", 0.30),
     "nut_m4": ("M4 hex nut, steel", "pc", 0.02),
     "bolt_m4x25": ("M4 x 25 socket head cap screw, steel", "pc", 0.06),

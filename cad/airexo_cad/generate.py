@@ -140,7 +140,7 @@ def _origin(el: ET.Element, t: np.ndarray, mm: bool = True) -> None:
     k = 1e-3 if mm else 1.0
     xyz = t[:3, 3] * k
     rpy = K.matrix_rpy(t[:3, :3])
-    ET.SubElement(el, "origin", xyz=" ".join(f"{v:.6g}" for v in xyz), rpy=" ".join(f"{v:.6g}" for v in rpy))
+    ET.SubElement(el, "origin", xyz=" ".join(f"{v:.9g}" for v in xyz), rpy=" ".join(f"{v:.9g}" for v in rpy))
 
 
 def _cylinder_visual(link: ET.Element, a: np.ndarray, b: np.ndarray, r_mm: float, colour: str) -> None:
@@ -206,7 +206,7 @@ def urdf(exo: A.Exo) -> str:
             _origin(j, conj(o))
             axis = np.asarray(jt.axis, float) * (1 if side == "left" else -1)
             axis = axis * np.array([1, -1, 1]) if side == "right" else axis  # -S a: same q, mirror pose
-            ET.SubElement(j, "axis", xyz=" ".join(f"{v:.6g}" for v in axis))
+            ET.SubElement(j, "axis", xyz=" ".join(f"{v:.9g}" for v in axis))
             lo, hi = mod.joint_range_deg()
             ET.SubElement(
                 j,
@@ -235,7 +235,8 @@ def urdf(exo: A.Exo) -> str:
         ET.SubElement(gj, "child", link=f"{side}_gripper_lever")
         _origin(gj, K.transform(None, g[:3, 3]))
         ET.SubElement(gj, "axis", xyz="0 1 0")
-        lo, hi = A.GRIPPER_RANGE_DEG
+        g_set = A.gripper_setting()  # the limiter, not the nominal opening
+        lo, hi = g_set.lower_deg, g_set.upper_deg
         ET.SubElement(
             gj,
             "limit",
@@ -304,6 +305,8 @@ def generate(robot_name: str, scale: float, out: Path, step: bool = True) -> dic
     for p in items:
         stem = p.file_stem
         mesh = to_mesh(p.model.solid)
+        if not (mesh.is_watertight and mesh.is_winding_consistent):
+            raise RuntimeError(f"{stem}: its STL mesh is not a closed manifold; the CAD model needs fixing")
         write_stl(mesh, out / "stl" / f"{stem}.stl")
         if step:
             export_step(p.model.solid, out / "step" / f"{stem}.step", timestamp=STEP_TIMESTAMP)

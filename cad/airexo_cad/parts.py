@@ -289,31 +289,53 @@ def ball_solids(seats_deg: Iterable[float]) -> list[Solid]:
 # -- linkages --------------------------------------------------------------------------------------------
 
 ROD_R = 7.0
-KNUCKLE_R = 8.5  # knuckle at each bend
+KNUCKLE_R = 9.0  # knuckle at each bend; 2 R != a stub leg (17 mm), or two knuckles touch tangentially
 STUB = 12.0
 FLANGE_T = 5.0
 SPLICE_R = 16.0
 SPLICE_PCD = 24.0
 
 
-def route(p0: np.ndarray, n0: np.ndarray, p3: np.ndarray, n3: np.ndarray) -> list[np.ndarray]:
+def inside_module(points: np.ndarray, frame: np.ndarray, margin: float = 0.0) -> np.ndarray:
+    """Which points (N x 3, in the frame `frame` is given in) lie inside a module's case, grown by margin."""
+    local = (np.linalg.inv(frame) @ np.c_[points, np.ones(len(points))].T).T[:, :3]
+    radial = np.hypot(local[:, 0], local[:, 1])
+    z = local[:, 2]
+    return (radial < S.CASE_R + margin) & (z > S.PRE_FACE_Z - margin) & (z < S.POST_FACE_Z + margin)
+
+
+def _clashes(path: list[np.ndarray], modules: Sequence[np.ndarray]) -> int:
+    """Sample points of the path's middle legs that pass through a module case (the stubs touch on purpose)."""
+    n = 0
+    for a, b in itertools.pairwise(path[1:-1]):
+        t = np.linspace(0, 1, 40)[:, None]
+        pts = a + (b - a) * t
+        n += sum(int(inside_module(pts, m, ROD_R - 0.5).sum()) for m in modules)
+    return n
+
+
+def route(
+    p0: np.ndarray, n0: np.ndarray, p3: np.ndarray, n3: np.ndarray, modules: Sequence[np.ndarray] = ()
+) -> list[np.ndarray]:
     """Rod path from one module face (centre p0, outward normal n0) to the next (p3, n3).
 
-    Leave each face straight out, then travel parallel to the far module's axis until level with its face,
-    then across: the last leg lies outside that module's face, so the rod does not pass through it.
+    Leave each face straight out, then join the two stub ends with an L: either travel along the far
+    module's axis first, or across it first, whichever keeps the rod out of the module cases `modules`.
     """
     p1 = p0 + n0 * (FLANGE_T + STUB)
     p2 = p3 + n3 * (FLANGE_T + STUB)
     d = p3 - p0
     if np.linalg.norm(d) > 1e-6 and float(d @ n0) / np.linalg.norm(d) > 0.999 and float(n0 @ n3) < -0.999:
         return [p0, p3]  # faces look at each other: one straight rod
-    q = p1 + n3 * float((p2 - p1) @ n3)
-    pts = [p0, p1, q, p2, p3]
-    out = [pts[0]]
-    for p in pts[1:]:
-        if np.linalg.norm(p - out[-1]) > 1e-3:
-            out.append(p)
-    return out
+    candidates = []
+    for q in (p1 + n3 * float((p2 - p1) @ n3), p2 + n3 * float((p1 - p2) @ n3)):
+        pts = [p0, p1, q, p2, p3]
+        path = [pts[0]]
+        for p in pts[1:]:
+            if np.linalg.norm(p - path[-1]) > 1e-3:
+                path.append(p)
+        candidates.append((_clashes(path, modules), len(path), path))
+    return min(candidates, key=lambda c: (c[0], c[1]))[2]
 
 
 def rod(points: Sequence[np.ndarray]) -> list[Solid]:

@@ -12,7 +12,8 @@
 #           tests compare forward kinematics with DH. 6 joints, so that exoskeleton has 6 joints + gripper.
 #
 # module_shift_mm: slides a joint module along its own axis toward the parent (kinematically neutral); needed
-# where the robot's joint origins coincide (Panda 1/2 and 5/6), so two modules do not occupy the same space.
+# where two joints are closer than two module cases (Panda 1/2 and 5/6 coincide; iiwa 7 is 65 mm off joint 6's
+# axis, so module 6 moves down out of module 7's way).
 
 robots:
   rizon4:
@@ -54,7 +55,7 @@ robots:
       - {xyz: [0, 0.2045, 0],  rpy: [1.5707963267948966, 0, 3.141592653589793], axis: [0, 0, 1], lower: -2.9671, upper: 2.9671}
       - {xyz: [0, 0, 0.2155],  rpy: [1.5707963267948966, 0, 0],                 axis: [0, 0, 1], lower: -2.0944, upper: 2.0944}
       - {xyz: [0, 0.1845, 0],  rpy: [-1.5707963267948966, 3.141592653589793, 0], axis: [0, 0, 1], lower: -2.9671, upper: 2.9671}
-      - {xyz: [0, 0, 0.2155],  rpy: [1.5707963267948966, 0, 0],                 axis: [0, 0, 1], lower: -2.0944, upper: 2.0944}
+      - {xyz: [0, 0, 0.2155],  rpy: [1.5707963267948966, 0, 0],                 axis: [0, 0, 1], lower: -2.0944, upper: 2.0944, module_shift_mm: 60}
       - {xyz: [0, 0.081, 0],   rpy: [-1.5707963267948966, 3.141592653589793, 0], axis: [0, 0, 1], lower: -3.0543, upper: 3.0543}
     flange: {xyz: [0, 0, 0.045], rpy: [0, 0, 0]}
 
@@ -67,7 +68,7 @@ robots:
     joints:
       - {xyz: [0, 0, 0.089159],    rpy: [0, 0, 0],                  axis: [0, 0, 1], lower: -6.2832, upper: 6.2832}
       - {xyz: [0, 0.13585, 0],     rpy: [0, 1.5707963267948966, 0], axis: [0, 1, 0], lower: -6.2832, upper: 6.2832}
-      - {xyz: [0, -0.1197, 0.425], rpy: [0, 0, 0],                  axis: [0, 1, 0], lower: -3.1416, upper: 3.1416}
+      - {xyz: [0, -0.1197, 0.425], rpy: [0, 0, 0],                  axis: [0, 1, 0], lower: -6.2832, upper: 6.2832}
       - {xyz: [0, 0, 0.39225],     rpy: [0, 1.5707963267948966, 0], axis: [0, 1, 0], lower: -6.2832, upper: 6.2832}
       - {xyz: [0, 0.093, 0],       rpy: [0, 0, 0],                  axis: [0, 0, 1], lower: -6.2832, upper: 6.2832}
       - {xyz: [0, 0, 0.09465],     rpy: [0, 0, 0],                  axis: [0, 1, 0], lower: -6.2832, upper: 6.2832}

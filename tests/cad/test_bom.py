@@ -1,0 +1,94 @@
+"""bom.csv: the committed list is the model's (Rizon 4 build), priced under the paper's $600."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections import Counter
+
+import pytest
+import trimesh
+from airexo_cad import spec
+from conftest import REPO, ROBOTS
+
+TARGET_USD = 600.0  # paper, Sec. III: about $600 in total
+
+
+def rows(text: str) -> dict[str, dict[str, str]]:
+    return {r["item"]: r for r in csv.DictReader(text.splitlines())}
+
+
+@pytest.fixture(scope="module")
+def committed() -> dict[str, dict[str, str]]:
+    return rows((REPO / "bom.csv").read_text())
+
+
+def test_committed_bom_matches_the_model(committed, generated):
+    model = rows((generated["rizon4"] / "bom.csv").read_text())
+    assert set(committed) == set(model), "bom.csv is stale: run `make cad-guide` to regenerate it"
+    for item, r in model.items():
+        assert committed[item]["quantity"] == r["quantity"], f"{item}: bom.csv is stale (make cad-guide)"
+
+
+def test_total_is_the_sum_and_within_the_target(committed):
+    lines = [r for k, r in committed.items() if k != "TOTAL"]
+    for r in lines:
+        assert float(r["total_usd"]) == pytest.approx(
+            float(r["quantity"]) * float(r["unit_price_usd"]), abs=0.006
+        )
+        assert r["description"] and r["used_in"], f"{r['item']} needs a description and where it is used"
+    total = float(committed["TOTAL"]["total_usd"])
+    assert total == pytest.approx(sum(float(r["total_usd"]) for r in lines), abs=0.01)
+    assert total <= TARGET_USD
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_fastener_counts_are_the_model_holes_times_prints(generated, robot):
+    out = generated[robot]
+    manifest = json.loads((out / "manifest.json").read_text())
+    want: Counter = Counter()
+    for p in manifest["parts"]:
+        for k, v in p["hardware"].items():
+            want[k] += v * p["copies"]
+    bom = rows((out / "bom.csv").read_text())
+    for item, n in want.items():
+        assert int(bom[item]["quantity"]) == n, item
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_encoders_pivots_and_balls_come_from_the_joints(generated, robot):
+    out = generated[robot]
+    table = json.loads((out / "joints.json").read_text())
+    bom = rows((out / "bom.csv").read_text())
+    joints = sum(len(v) for v in table["arms"].values())  # every joint and gripper has one module
+    assert int(bom["encoder"]["quantity"]) == joints == (16 if robot != "ur5" else 14)
+    assert int(bom["damping_pivot"]["quantity"]) == joints
+    balls = sum(r["balls"] for v in table["arms"].values() for r in v)
+    assert int(bom["steel_ball_5mm"]["quantity"]) == balls
+
+
+@pytest.mark.parametrize("robot", ["rizon4", "ur5"])
+def test_filament_is_the_printed_parts_plastic(generated, robot):
+    out = generated[robot]
+    manifest = json.loads((out / "manifest.json").read_text())
+    grams = 0.0
+    for p in manifest["parts"]:
+        m = trimesh.load_mesh(out / "stl" / f"{p['name']}.stl")
+        shell = min(m.volume, m.area * spec.SHELL_MM)  # slicer-like: perimeters/skins + sparse infill
+        grams += (shell + spec.INFILL * (m.volume - shell)) / 1000 * spec.PLA_DENSITY_G_CM3 * p["copies"]
+    kg = grams * (1 + spec.PRINT_WASTE_FRACTION) / 1000
+    bom = rows((out / "bom.csv").read_text())
+    assert float(bom["pla_filament"]["quantity"]) == pytest.approx(kg, rel=0.02)
+    assert 0.5 < kg < 5
+
+
+def test_electronics_from_the_wiring_plan(committed):
+    # Issue 5: STM32F405 board, USB-serial on USART1, two RS-485 transceivers (USART2/3), one CAN transceiver.
+    assert int(committed["stm32f405_board"]["quantity"]) == 1
+    assert int(committed["usb_serial"]["quantity"]) == 1
+    assert int(committed["rs485_transceiver"]["quantity"]) == 2
+    assert int(committed["can_transceiver"]["quantity"]) == 1
+    assert float(committed["cable_4core"]["quantity"]) > 1
+    assert int(committed["vest"]["quantity"]) == 1
+    assert not math.isnan(float(committed["TOTAL"]["total_usd"]))

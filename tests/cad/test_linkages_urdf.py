@@ -1,0 +1,127 @@
+"""Linkages are the robot's joint-to-joint distances at 80 %; the exoskeleton URDF moves like the robot."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import trimesh
+from airexo_cad import kinematics as K
+from conftest import ROBOTS, chain_fk, urdf_chain
+
+SCALE = 0.8  # paper, Sec. III: the exoskeleton is 80 % of the robot
+
+
+def urdf_path(out, robot):
+    return out / f"airexo_{robot}.urdf"
+
+
+def arm_chain(out, robot, side):
+    chain = urdf_chain(urdf_path(out, robot), f"{side}_flange")
+    assert chain[0]["name"] == f"{side}_mount"
+    return chain
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_joint_order_matches_the_robot(generated, robot):
+    dof = K.robot(robot).dof
+    for side in ("left", "right"):
+        chain = urdf_chain(urdf_path(generated[robot], robot), f"{side}_gripper_lever")
+        names = [j["name"] for j in chain if j["type"] == "revolute"]
+        assert names == [f"{side}_joint{i}" for i in range(1, dof + 1)] + [f"{side}_gripper"]
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_linkage_lengths_are_scaled_joint_distances(generated, robot):
+    want = [SCALE * d for d in K.joint_distances(K.robot(robot))]  # base-J1, J1-J2, ..., Jn-flange (m)
+    chain = arm_chain(generated[robot], robot, "left")[1:]  # after the mount: joint1..n, flange
+    got = [float(np.linalg.norm(j["origin"][:3, 3])) for j in chain]
+    assert got == pytest.approx(want, abs=2e-6)
+    manifest = json.loads((generated[robot] / "manifest.json").read_text())
+    spans = [ln["span_mm"] / 1000 for ln in sorted(manifest["linkages"], key=lambda x: x["index"])]
+    assert spans == pytest.approx(want, abs=2e-6)
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_exoskeleton_moves_like_the_robot_at_80_percent(generated, robot):
+    r = K.robot(robot)
+    chain = arm_chain(generated[robot], robot, "left")
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        q = rng.uniform(-1.5, 1.5, r.dof)
+        frames = chain_fk(chain, q)
+        base = np.linalg.inv(frames[0])  # the arm's mount frame
+        exo = [(base @ f)[:3, 3] for f in frames[1:-1]]  # joint 1..n and the flange
+        rob = [f[:3, 3] * SCALE for f in K.forward(r, q)]
+        assert np.allclose(exo, rob, atol=1e-6)
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_right_arm_is_the_mirror_image_of_the_left(generated, robot):
+    r = K.robot(robot)
+    left = arm_chain(generated[robot], robot, "left")
+    right = arm_chain(generated[robot], robot, "right")
+    q = np.random.default_rng(5).uniform(-1.5, 1.5, r.dof)
+    for fl, fr in zip(chain_fk(left, q), chain_fk(right, q), strict=True):
+        assert np.allclose(fr[:3, 3], fl[:3, 3] * np.array([1, -1, 1]), atol=1e-9)
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_each_linkage_meets_the_faces_of_the_modules_it_joins(generated, robot):
+    from airexo_cad import assembly as A
+    from airexo_cad import spec
+
+    arm = A.build_arm(K.robot(robot), SCALE)
+    stl = generated[robot] / "stl"
+    for link in arm.linkages:
+        i = link.index
+        faces = []
+        if i == 0:
+            faces.append(np.zeros(3))  # the base's mount face
+        else:
+            faces.append((arm.modules[i - 1].placement @ [0, 0, spec.POST_FACE_Z, 1])[:3])
+        if i < len(arm.modules):
+            faces.append((arm.joint_origins[i] @ arm.modules[i].placement @ [0, 0, spec.PRE_FACE_Z, 1])[:3])
+        else:
+            faces.append(arm.joint_origins[-1][:3, 3])  # the gripper handle's mount face
+        pieces = [trimesh.load_mesh(stl / f"{p.name}_L.stl") for p in link.pieces]
+        mesh = trimesh.util.concatenate(pieces)
+        dist = np.array([distance_to_mesh(mesh, p) for p in faces])
+        assert dist.max() < 0.05, f"{link.name}: a flange is {dist.max():.2f} mm off its module face"
+
+
+def distance_to_mesh(mesh: trimesh.Trimesh, point: np.ndarray) -> float:
+    tri = mesh.triangles
+    closest = trimesh.triangles.closest_point(tri, np.tile(point, (len(tri), 1)))
+    return float(np.linalg.norm(closest - point, axis=1).min())
+
+
+def test_scale_is_a_parameter(tmp_path):
+    from airexo_cad.generate import generate
+
+    generate("rizon4", 0.7, tmp_path, step=False)
+    chain = urdf_chain(tmp_path / "airexo_rizon4.urdf", "left_flange")[1:]
+    got = [float(np.linalg.norm(j["origin"][:3, 3])) for j in chain]
+    assert got == pytest.approx([0.7 * d for d in K.joint_distances(K.robot("rizon4"))], abs=2e-6)
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_no_two_module_cases_overlap_at_the_zero_pose(robot):
+    from airexo_cad import assembly as A
+    from airexo_cad import spec
+    from airexo_cad.parts import inside_module
+
+    arm = A.build_arm(K.robot(robot), SCALE)
+    frames, t = [], np.eye(4)
+    for o, m in zip(arm.joint_origins[:-1], arm.modules, strict=True):
+        t = t @ o
+        frames.append(t @ m.placement)
+    a = np.linspace(0, 2 * np.pi, 36, endpoint=False)
+    z = np.linspace(spec.PRE_FACE_Z, spec.POST_FACE_Z, 12)
+    surface = np.array([[spec.CASE_R * np.cos(x), spec.CASE_R * np.sin(x), zz, 1.0] for x in a for zz in z])
+    for i, fi in enumerate(frames):
+        for j, fj in enumerate(frames):
+            if i != j:
+                pts = (fj @ surface.T).T[:, :3]
+                assert not inside_module(pts, fi).any(), f"modules {i + 1} and {j + 1} overlap"

@@ -163,11 +163,15 @@ enum ax_error_code {
 
 /*
  * CAN (classic, 1 Mbit/s, 11-bit ids): one sample = 5 frames, sent in order, all 8 bytes.
- *   AX_CAN_ID_BASE + 0  header: seq u16 (low 16 bits), t_us u32, n_ok u8, version u8
+ *   AX_CAN_ID_BASE + 0  header: seq u16 (low 16 bits), t_us u32, crc8 u8, version u8
  *   AX_CAN_ID_BASE + k  (k = 1..4) slots 4(k-1)..4(k-1)+3, each u16:
  *                       bits 0..11 angle >> 4 (12-bit), bits 12..15 status
+ * crc8: CRC-8/SMBUS (poly 0x07, init 0x00, not reflected, xorout 0; "123456789" -> 0xF4)
+ * over header bytes 0..5 (seq, t_us) then the 32 data bytes of frames 1..4 in order.
+ * Frames 1..4 carry no sample number: the CRC is what ties them to their header.
  * A receiver takes a header, then needs frames 1..4 in order; anything else drops the
- * sample. firmware/airexo.dbc describes the same frames.
+ * sample, and so does a crc8 that does not match the assembled frames (frames of two
+ * samples joined after losses). firmware/airexo.dbc describes the same frames.
  */
 #define AX_CAN_ID_BASE 0x100u
 #define AX_CAN_FRAMES_PER_SAMPLE 5u

@@ -50,6 +50,24 @@ uint32_t ax_crc32(const uint8_t *data, size_t len)
     return ax_crc32_update(0, data, len);
 }
 
+/* ---- CRC-8/SMBUS (poly 0x07, init 0, not reflected, xorout 0), bitwise: no table in flash.
+ * The CAN sample check: 38 bytes (304 bit steps) a sample, a few us at 168 MHz. */
+uint8_t ax_crc8_update(uint8_t crc, const uint8_t *data, size_t len)
+{
+    for (size_t i = 0; i < len; i++) {
+        crc ^= data[i];
+        for (int b = 0; b < 8; b++) {
+            crc = (uint8_t)((crc & 0x80u) ? (unsigned)(crc << 1) ^ 0x07u : (unsigned)(crc << 1));
+        }
+    }
+    return crc;
+}
+
+uint8_t ax_crc8(const uint8_t *data, size_t len)
+{
+    return ax_crc8_update(0, data, len);
+}
+
 /* ---- COBS ---- */
 size_t ax_cobs_encode(const uint8_t *in, size_t len, uint8_t *out)
 {
@@ -586,17 +604,21 @@ bool ax_config_parse(const uint8_t *p, size_t len, struct ax_config *out, struct
 }
 
 /* ---- CAN ---- */
+uint8_t ax_can_crc8(const struct ax_can_frame f[AX_CAN_FRAMES_PER_SAMPLE])
+{
+    uint8_t crc = ax_crc8(f[0].data, 6); /* seq, t_us */
+    for (unsigned k = 1; k < AX_CAN_FRAMES_PER_SAMPLE; k++) {
+        crc = ax_crc8_update(crc, f[k].data, 8);
+    }
+    return crc;
+}
+
 void ax_can_pack(const struct ax_sample *s, struct ax_can_frame out[AX_CAN_FRAMES_PER_SAMPLE])
 {
-    uint8_t n_ok = 0;
-    for (unsigned i = 0; i < AX_NUM_ENCODERS; i++) {
-        n_ok = (uint8_t)(n_ok + (s->status[i] == AX_ST_OK));
-    }
     out[0].id = (uint16_t)AX_CAN_ID_BASE;
     out[0].len = 8;
     ax_put_u16(&out[0].data[0], (uint16_t)(s->seq & 0xFFFFu));
     ax_put_u32(&out[0].data[2], s->t_us);
-    out[0].data[6] = n_ok;
     out[0].data[7] = (uint8_t)AX_PROTO_VERSION;
     for (unsigned k = 1; k < AX_CAN_FRAMES_PER_SAMPLE; k++) {
         out[k].id = (uint16_t)(AX_CAN_ID_BASE + k);
@@ -607,23 +629,22 @@ void ax_can_pack(const struct ax_sample *s, struct ax_can_frame out[AX_CAN_FRAME
             ax_put_u16(&out[k].data[2 * j], w);
         }
     }
+    out[0].data[6] = ax_can_crc8(out);
 }
 
-bool ax_can_unpack(const struct ax_can_frame in[AX_CAN_FRAMES_PER_SAMPLE], struct ax_sample *s,
-                   uint8_t *n_ok)
+bool ax_can_unpack(const struct ax_can_frame in[AX_CAN_FRAMES_PER_SAMPLE], struct ax_sample *s)
 {
     for (unsigned k = 0; k < AX_CAN_FRAMES_PER_SAMPLE; k++) {
         if (in[k].id != AX_CAN_ID_BASE + k || in[k].len != 8) {
             return false;
         }
     }
-    if (in[0].data[7] != AX_PROTO_VERSION) {
+    if (in[0].data[7] != AX_PROTO_VERSION || in[0].data[6] != ax_can_crc8(in)) {
         return false;
     }
     memset(s, 0, sizeof *s);
     s->seq = ax_get_u16(&in[0].data[0]);
     s->t_us = ax_get_u32(&in[0].data[2]);
-    *n_ok = in[0].data[6];
     for (unsigned k = 1; k < AX_CAN_FRAMES_PER_SAMPLE; k++) {
         for (unsigned j = 0; j < 4; j++) {
             uint16_t w = ax_get_u16(&in[k].data[2 * j]);

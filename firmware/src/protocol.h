@@ -1,5 +1,5 @@
 /*
- * Host-link and CAN encoding of airexo_proto.h: COBS, CRC-32, frames, every message's
+ * Host-link and CAN encoding of airexo_proto.h: COBS, CRC-32, CRC-8, frames, every message's
  * payload, the configuration block with its validation, and CAN packing of a sample.
  * Pure functions on caller buffers (no allocation, no board access).
  */
@@ -16,6 +16,9 @@
 /* ---- checksums and framing ---- */
 uint32_t ax_crc32_update(uint32_t crc, const uint8_t *data, size_t len); /* start with 0 */
 uint32_t ax_crc32(const uint8_t *data, size_t len);                      /* == zlib.crc32 */
+/* CRC-8/SMBUS: poly 0x07, init 0x00, not reflected, xorout 0; "123456789" -> 0xF4. */
+uint8_t ax_crc8_update(uint8_t crc, const uint8_t *data, size_t len); /* start with 0 */
+uint8_t ax_crc8(const uint8_t *data, size_t len);
 
 /* COBS. encode: out needs len + len/254 + 1 bytes; returns the encoded length (no
  * delimiter). decode: `in` is one frame without its 0x00; false if it holds a zero, a
@@ -138,13 +141,20 @@ struct ax_can_frame {
     uint8_t data[8];
 };
 
+/* The sample check carried in header byte 6: CRC-8/SMBUS over header bytes 0..5 (seq, t_us)
+ * then the 8 data bytes of frames 1..4 in order. Ties the angle frames to their header: a
+ * receiver that joins frames of two samples (tail of one and head of the next lost) finds
+ * a mismatch (but for 1 in 256 arbitrary joins: CRC-8 guarantees detection only of odd-weight
+ * and <= 8-bit-burst differences). */
+uint8_t ax_can_crc8(const struct ax_can_frame f[AX_CAN_FRAMES_PER_SAMPLE]);
+
 /* The AX_CAN_FRAMES_PER_SAMPLE frames of one sample, in send order. */
 void ax_can_pack(const struct ax_sample *s, struct ax_can_frame out[AX_CAN_FRAMES_PER_SAMPLE]);
 
 /* Reverse of ax_can_pack (angles keep 12 bits: angle & 0xFFF0; ages are not carried).
- * False if the ids, lengths or version are not those of one sample in order. */
-bool ax_can_unpack(const struct ax_can_frame in[AX_CAN_FRAMES_PER_SAMPLE], struct ax_sample *s,
-                   uint8_t *n_ok);
+ * False if the ids, lengths or version are not those of one sample in order, or the
+ * header's CRC-8 does not match the frames (ax_can_crc8). */
+bool ax_can_unpack(const struct ax_can_frame in[AX_CAN_FRAMES_PER_SAMPLE], struct ax_sample *s);
 
 /* ---- bounded text (no stdio on the target) ---- */
 struct ax_text {

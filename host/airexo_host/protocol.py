@@ -691,36 +691,63 @@ class FrameDecoder:
 
 
 # ---- CAN: 5 classic frames per sample ----
-_CAN_HDR = struct.Struct("<HIBB")
+_CAN_HDR = struct.Struct("<HIBB")  # seq, t_us, crc8, version
 _CAN_SLOTS = struct.Struct("<4H")
+
+
+def _crc8_table() -> tuple[int, ...]:
+    table = []
+    for b in range(256):
+        c = b
+        for _ in range(8):
+            c = ((c << 1) ^ 0x07) & 0xFF if c & 0x80 else (c << 1) & 0xFF
+        table.append(c)
+    return tuple(table)
+
+
+_CRC8_TABLE = _crc8_table()
+
+
+def crc8(data: bytes, crc: int = 0) -> int:
+    """CRC-8/SMBUS: poly 0x07, init 0x00, not reflected, xorout 0 (``crc8(b"123456789") == 0xF4``).
+    ``crc`` continues an earlier result, as ``zlib.crc32`` does."""
+    for b in data:
+        crc = _CRC8_TABLE[crc ^ b]
+    return crc
+
+
+def can_crc8(frames: Sequence[bytes]) -> int:
+    """The check a CAN header carries in byte 6: CRC-8 over header bytes 0..5 (seq, t_us), then the
+    data of frames 1..4 in order. It ties the angle frames, which carry no sample number, to their header."""
+    return crc8(b"".join(frames[1:CAN_FRAMES_PER_SAMPLE]), crc8(frames[0][:6]))
 
 
 def pack_can(sample: Sample) -> list[tuple[int, bytes]]:
     """The 5 (id, data) frames the firmware sends for ``sample`` (12-bit angles: the low 4 bits are lost)."""
-    n_ok = int(np.count_nonzero(sample.status == Status.OK))
-    frames = [
-        (CAN_ID_BASE, _CAN_HDR.pack(sample.seq & 0xFFFF, sample.t_mcu_us & 0xFFFFFFFF, n_ok, PROTO_VERSION))
-    ]
+    slots = []
     for k in range(4):
         s = slice(4 * k, 4 * k + 4)
         words = (sample.raw[s].astype(np.uint16) >> 4) | (sample.status[s].astype(np.uint16) << 12)
-        frames.append((CAN_ID_BASE + 1 + k, _CAN_SLOTS.pack(*(int(w) for w in words))))
-    return frames
+        slots.append(_CAN_SLOTS.pack(*(int(w) for w in words)))
+    seq, t = sample.seq & 0xFFFF, sample.t_mcu_us & 0xFFFFFFFF
+    head = _CAN_HDR.pack(seq, t, can_crc8([_CAN_HDR.pack(seq, t, 0, PROTO_VERSION), *slots]), PROTO_VERSION)
+    return [(CAN_ID_BASE + k, d) for k, d in enumerate([head, *slots])]
 
 
 def unpack_can(frames: Sequence[bytes]) -> Sample:
     """Sample from the 5 frames' data (header first). ``seq`` is 16 bits; CAN carries no age, so
-    ``age_us`` is AGE_SATURATED (unknown). Raises ProtocolError on a bad version, status or n_ok."""
+    ``age_us`` is AGE_SATURATED (unknown). Raises ProtocolError on a bad version, a CRC-8 that does
+    not match the frames (reason ``can_crc``: frames of two samples joined, or corrupted) or a bad status."""
     if len(frames) != CAN_FRAMES_PER_SAMPLE or any(len(f) != 8 for f in frames):
         raise ProtocolError("length", "a CAN sample needs 5 frames of 8 bytes")
-    seq, t, n_ok, version = _CAN_HDR.unpack(frames[0])
+    seq, t, crc, version = _CAN_HDR.unpack(frames[0])
     if version != PROTO_VERSION:
         raise ProtocolError("version", f"CAN header protocol version {version} (expected {PROTO_VERSION})")
+    if can_crc8(frames) != crc:
+        raise ProtocolError("can_crc", f"CAN sample {seq}: CRC-8 {crc:#04x} does not match its frames")
     words = np.frombuffer(b"".join(frames[1:]), _U16)
     status = (words >> 12).astype(np.uint8)
     if int(status.max()) >= ST_COUNT:
         raise ProtocolError("status", f"CAN sample {seq}: status {int(status.max())} is not a known status")
-    if int(np.count_nonzero(status == Status.OK)) != n_ok:
-        raise ProtocolError("n_ok", f"CAN sample {seq}: n_ok {n_ok} does not match the slots' statuses")
     raw = ((words & 0x0FFF) << 4).astype(np.uint16)
     return Sample(seq, t, raw, np.full(NUM_ENCODERS, AGE_SATURATED, np.uint16), status)

@@ -193,8 +193,10 @@ static void v_crc(const char *name, const char *type, const uint8_t *d, size_t n
 {
     begin(name, type);
     hex("data", d, n);
-    printf("crc %lu\nend\n",
-           (unsigned long)(strcmp(type, "CRC16") == 0 ? mb_crc16(d, n) : ax_crc32(d, n)));
+    unsigned long crc = strcmp(type, "CRC16") == 0  ? mb_crc16(d, n)
+                        : strcmp(type, "CRC8") == 0 ? ax_crc8(d, n)
+                                                    : ax_crc32(d, n);
+    printf("crc %lu\nend\n", crc);
 }
 
 /* An INVALID vector: body as given (crc appended if want_crc), COBS-encoded, 00. */
@@ -214,22 +216,37 @@ static void v_invalid(const char *name, const char *why, const uint8_t *body, si
     printf("reject %s\nend\n", why);
 }
 
-static void v_can(const char *name, const struct ax_sample *s)
+static void can_lines(const struct ax_can_frame f[AX_CAN_FRAMES_PER_SAMPLE])
 {
-    struct ax_can_frame f[AX_CAN_FRAMES_PER_SAMPLE];
-    ax_can_pack(s, f);
-    unsigned n_ok = 0;
-    for (unsigned i = 0; i < AX_NUM_ENCODERS; i++) {
-        n_ok += s->status[i] == AX_ST_OK;
-    }
-    begin(name, "CAN");
-    sample_fields(s);
-    printf("n_ok %u\n", n_ok);
     for (unsigned k = 0; k < AX_CAN_FRAMES_PER_SAMPLE; k++) {
         printf("can %u", f[k].id);
         hex("", f[k].data, f[k].len);
     }
+}
+
+static void v_can(const char *name, const struct ax_sample *s)
+{
+    struct ax_can_frame f[AX_CAN_FRAMES_PER_SAMPLE];
+    ax_can_pack(s, f);
+    begin(name, "CAN");
+    sample_fields(s);
+    printf("crc8 %u\n", f[0].data[6]);
+    can_lines(f);
     printf("end\n");
+}
+
+/* 5 frames in order that a receiver must drop: header and frames 1..j-1 of a, j..4 of b. */
+static void v_can_spliced(const char *name, const struct ax_sample *a, const struct ax_sample *b, unsigned j)
+{
+    struct ax_can_frame fa[AX_CAN_FRAMES_PER_SAMPLE], fb[AX_CAN_FRAMES_PER_SAMPLE];
+    ax_can_pack(a, fa);
+    ax_can_pack(b, fb);
+    for (unsigned k = j; k < AX_CAN_FRAMES_PER_SAMPLE; k++) {
+        fa[k] = fb[k];
+    }
+    begin(name, "CAN_INVALID");
+    can_lines(fa);
+    printf("reject CRC\nend\n");
 }
 
 int main(void)
@@ -378,6 +395,8 @@ int main(void)
     const uint8_t mbex[] = {0x01, 0x03, 0x00, 0x00, 0x00, 0x0A};
     v_crc("crc16_modbus_read_10_registers", "CRC16", mbex, sizeof mbex);
     v_crc("crc16_empty", "CRC16", NULL, 0);
+    v_crc("crc8_check_value", "CRC8", (const uint8_t *)check, 9);
+    v_crc("crc8_empty", "CRC8", NULL, 0);
     v_crc("crc32_check_value", "CRC32", (const uint8_t *)check, 9);
     v_crc("crc32_empty", "CRC32", NULL, 0);
     const char *fox = "The quick brown fox jumps over the lazy dog";
@@ -441,6 +460,15 @@ int main(void)
         c2.status[i] = (uint8_t)((i * 5) % AX_ST_COUNT);
     }
     v_can("can_sample_low_bits_and_seq_wrap", &c2);
+    /* the frames of two consecutive samples joined (a's last frames and b's first lost) */
+    struct ax_sample c3 = c2;
+    c3.seq = c2.seq + 1u;
+    c3.t_us = c2.t_us + 2000u;
+    for (unsigned i = 0; i < 16; i++) {
+        c3.angle[i] = (uint16_t)(c2.angle[i] + 0x10u);
+    }
+    v_can_spliced("can_invalid_header_and_frame_1_of_a_then_frames_2_to_4_of_b", &c2, &c3, 2);
+    v_can_spliced("can_invalid_header_of_a_then_frames_1_to_4_of_b", &c2, &c3, 1);
 
     /* ---- frames a receiver must reject ---- */
     {

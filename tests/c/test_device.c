@@ -646,6 +646,16 @@ static void test_can_output(void)
         }
     }
     CHECK(found);
+    /* every whole sample on the bus passes a receiver's check (ids, version, CRC-8) */
+    size_t whole = 0;
+    for (size_t k = 0; k + 5 <= fb.can_count; k++) {
+        if (fb.can[k].id == 0x100) {
+            struct ax_sample d;
+            CHECK(ax_can_unpack(&fb.can[k], &d));
+            whole++;
+        }
+    }
+    CHECK(whole >= (size_t)n);
     /* no free mailbox: samples are dropped whole and counted, none is half sent */
     fb.can_unlimited = false;
     fb.can_free = 0;
@@ -663,6 +673,12 @@ static void test_can_output(void)
     fb_run_for(30000);
     for (size_t k = c0; k < fb.can_count; k++) {
         CHECK_EQ(fb.can[k].id, 0x100 + (k - c0) % 5);
+    }
+    /* the sample held up after its first 3 frames still arrives whole and checked */
+    CHECK(fb.can_count >= c0 + 10);
+    for (size_t k = c0; k + 5 <= fb.can_count; k += 5) {
+        struct ax_sample d;
+        CHECK(ax_can_unpack(&fb.can[k], &d));
     }
 }
 

@@ -1,4 +1,5 @@
-/* CRC-32, COBS and frame building/parsing: round trips and every rejection the header lists. */
+/* CRC-32, CRC-8, COBS and frame building/parsing: round trips and every rejection the header
+ * lists; CAN packing with its sample check. */
 #include "check.h"
 #include "protocol.h"
 
@@ -16,6 +17,16 @@ static void test_crc32(void)
     /* incremental == one shot, as the Python side uses zlib.crc32(b, crc) */
     const uint8_t *m = (const uint8_t *)"The quick brown fox jumps over the lazy dog";
     CHECK_EQ(ax_crc32_update(ax_crc32(m, 10), m + 10, 33), 0x414FA339u);
+}
+
+static void test_crc8(void)
+{
+    /* CRC-8/SMBUS check value (reveng catalogue): poly 0x07, init 0, no reflection, xorout 0 */
+    CHECK_EQ(ax_crc8((const uint8_t *)"123456789", 9), 0xF4);
+    CHECK_EQ(ax_crc8(NULL, 0), 0);
+    CHECK_EQ(ax_crc8((const uint8_t[]){0x01}, 1), 0x07); /* one bit in: the polynomial out */
+    const uint8_t *m = (const uint8_t *)"123456789";
+    CHECK_EQ(ax_crc8_update(ax_crc8(m, 4), m + 4, 5), 0xF4);
 }
 
 static void test_cobs(void)
@@ -170,16 +181,21 @@ static void test_payload_decoders(void)
     CHECK(ax_status_name(AX_ST_COUNT) == NULL);
 }
 
+static void can_sample(struct ax_sample *s, uint32_t seq, uint32_t t_us, uint16_t a0)
+{
+    memset(s, 0, sizeof *s);
+    s->seq = seq;
+    s->t_us = t_us;
+    for (unsigned i = 0; i < 16; i++) {
+        s->angle[i] = (uint16_t)(a0 - i * 0x1111u);
+        s->status[i] = (uint8_t)(i < 5 ? AX_ST_OK : i % AX_ST_COUNT);
+    }
+}
+
 static void test_can(void)
 {
     struct ax_sample s;
-    memset(&s, 0, sizeof s);
-    s.seq = 0x1ABCD;
-    s.t_us = 0x11223344u;
-    for (unsigned i = 0; i < 16; i++) {
-        s.angle[i] = (uint16_t)(0xFFFFu - i * 0x1111u);
-        s.status[i] = (uint8_t)(i < 5 ? AX_ST_OK : i % AX_ST_COUNT);
-    }
+    can_sample(&s, 0x1ABCD, 0x11223344u, 0xFFFF);
     struct ax_can_frame f[5];
     ax_can_pack(&s, f);
     CHECK_EQ(f[0].id, 0x100);
@@ -187,25 +203,83 @@ static void test_can(void)
     CHECK_EQ(ax_get_u16(f[0].data), 0xABCD); /* low 16 bits of seq */
     CHECK_EQ(ax_get_u32(&f[0].data[2]), 0x11223344u);
     CHECK_EQ(f[0].data[7], AX_PROTO_VERSION);
+    /* byte 6: CRC-8 over header bytes 0..5, then frames 1..4's 32 bytes in order */
+    uint8_t content[38];
+    memcpy(content, f[0].data, 6);
+    for (unsigned k = 1; k < 5; k++) {
+        memcpy(&content[6 + 8 * (k - 1)], f[k].data, 8);
+    }
+    CHECK_EQ(f[0].data[6], ax_crc8(content, sizeof content));
+    CHECK_EQ(f[0].data[6], ax_can_crc8(f));
     /* slot 5 = frame 2, second u16: 12-bit angle in bits 0..11, status in 12..15 */
     uint16_t w = ax_get_u16(&f[2].data[2]);
     CHECK_EQ(w & 0x0FFF, s.angle[5] >> 4);
     CHECK_EQ(w >> 12, s.status[5]);
     struct ax_sample d;
-    uint8_t n_ok;
-    CHECK(ax_can_unpack(f, &d, &n_ok));
-    CHECK_EQ(n_ok, 6); /* slots 0..4 and 9 (9 % 9 == AX_ST_OK) */
+    CHECK(ax_can_unpack(f, &d));
+    CHECK_EQ(d.seq, 0xABCDu);
+    CHECK_EQ(d.t_us, s.t_us);
+    for (unsigned i = 0; i < 16; i++) {
+        CHECK_EQ(d.angle[i], s.angle[i] & 0xFFF0u);
+        CHECK_EQ(d.status[i], s.status[i]);
+    }
+    /* any one bit flipped in the 38 checked bytes or the CRC itself: refused */
+    for (unsigned k = 0; k < 5; k++) {
+        for (unsigned byte = 0; byte < 8; byte++) {
+            if (k == 0 && byte == 7) {
+                continue; /* version: refused as a version, checked below */
+            }
+            for (unsigned bit = 0; bit < 8; bit++) {
+                f[k].data[byte] ^= (uint8_t)(1u << bit);
+                CHECK(!ax_can_unpack(f, &d));
+                f[k].data[byte] ^= (uint8_t)(1u << bit);
+            }
+        }
+    }
+    CHECK(ax_can_unpack(f, &d));
+    f[0].data[7] = AX_PROTO_VERSION + 1;
+    CHECK(!ax_can_unpack(f, &d));
+    f[0].data[7] = AX_PROTO_VERSION;
     f[3].id = 0x104; /* out of order: refused */
-    CHECK(!ax_can_unpack(f, &d, &n_ok));
+    CHECK(!ax_can_unpack(f, &d));
+}
+
+/* The defect the CRC closes: the tail of sample A and the head of sample B lost, a receiver
+ * that keeps order joins A's header (and first angle frames) with B's last angle frames. */
+static void test_can_spliced_samples_fail_the_check(void)
+{
+    struct ax_sample a, b, d;
+    can_sample(&a, 7, 1000, 0x8000);
+    can_sample(&b, 8, 2000, 0x8010); /* the next sample: every joint one count further */
+    b.status[15] = AX_ST_TIMEOUT;
+    struct ax_can_frame fa[5], fb[5], mix[5];
+    ax_can_pack(&a, fa);
+    ax_can_pack(&b, fb);
+    CHECK(ax_can_unpack(fa, &d) && ax_can_unpack(fb, &d));
+    for (unsigned j = 1; j < 5; j++) { /* A's header and frames 1..j-1, B's frames j..4 */
+        for (unsigned k = 0; k < 5; k++) {
+            mix[k] = k < j ? fa[k] : fb[k];
+        }
+        CHECK(!ax_can_unpack(mix, &d));
+        CHECK(ax_can_crc8(mix) != mix[0].data[6]);
+    }
+    /* B's header on A's angle frames (A's header lost and B's angle frames lost) */
+    mix[0] = fb[0];
+    for (unsigned k = 1; k < 5; k++) {
+        mix[k] = fa[k];
+    }
+    CHECK(!ax_can_unpack(mix, &d));
 }
 
 int main(void)
 {
     test_crc32();
+    test_crc8();
     test_cobs();
     test_frame_roundtrip_all_types();
     test_frame_rejections();
     test_payload_decoders();
     test_can();
+    test_can_spliced_samples_fail_the_check();
     return check_report("protocol");
 }

@@ -212,6 +212,23 @@ static bool wire_check(const struct vec *v, uint8_t type, const uint8_t *payload
     return true;
 }
 
+/* The vector's 5 `can <id> <hex>` lines, in order; false (counted) if there are not exactly 5. */
+static bool can_frames(const struct vec *v, struct ax_can_frame out[AX_CAN_FRAMES_PER_SAMPLE])
+{
+    for (int k = 0; k < (int)AX_CAN_FRAMES_PER_SAMPLE; k++) {
+        const char *line = get(v, "can", k);
+        CHECK(line != NULL);
+        if (!line) {
+            return false;
+        }
+        char *end;
+        out[k].id = (uint16_t)strtoul(line, &end, 10);
+        out[k].len = (uint8_t)hexbytes(end + 1, out[k].data, 8);
+    }
+    CHECK(get(v, "can", AX_CAN_FRAMES_PER_SAMPLE) == NULL);
+    return get(v, "can", AX_CAN_FRAMES_PER_SAMPLE) == NULL;
+}
+
 static void run_vector(const struct vec *v)
 {
     vectors_seen++;
@@ -327,11 +344,11 @@ static void run_vector(const struct vec *v)
             CHECK(ax_config_parse(f.payload, f.len, &d, &err));
             CHECK(config_eq(&c, &d));
         }
-    } else if (strcmp(v->type, "CRC16") == 0 || strcmp(v->type, "CRC32") == 0) {
+    } else if (strcmp(v->type, "CRC16") == 0 || strcmp(v->type, "CRC32") == 0 || strcmp(v->type, "CRC8") == 0) {
         uint8_t d[512];
         size_t n = hexkey(v, "data", d, sizeof d);
         unsigned long want = int1(v, "crc");
-        unsigned long got = v->type[3] == '1' ? mb_crc16(d, n) : ax_crc32(d, n);
+        unsigned long got = v->type[3] == '1' ? mb_crc16(d, n) : v->type[3] == '8' ? ax_crc8(d, n) : ax_crc32(d, n);
         if (got != want) {
             fprintf(stderr, "vector %s: crc %lu, expected %lu\n", v->name, got, want);
         }
@@ -356,30 +373,30 @@ static void run_vector(const struct vec *v)
             CHECK_EQ(mb_build_request((uint8_t)int1(v, "id"), prof, got), n);
             CHECK(memcmp(got, want, n) == 0);
         }
+    } else if (strcmp(v->type, "CAN_INVALID") == 0) {
+        struct ax_can_frame in[AX_CAN_FRAMES_PER_SAMPLE];
+        struct ax_sample d;
+        if (can_frames(v, in)) {
+            CHECK_STR(need(v, "reject"), "CRC");
+            CHECK(in[0].data[6] != ax_can_crc8(in));
+            CHECK(!ax_can_unpack(in, &d));
+        }
     } else if (strcmp(v->type, "CAN") == 0) {
         struct ax_sample s, d;
         struct ax_can_frame want[AX_CAN_FRAMES_PER_SAMPLE], got[AX_CAN_FRAMES_PER_SAMPLE];
         sample_from(v, &s);
-        for (int k = 0; k < (int)AX_CAN_FRAMES_PER_SAMPLE; k++) {
-            const char *line = get(v, "can", k);
-            CHECK(line != NULL);
-            if (!line) {
-                return;
-            }
-            char *end;
-            want[k].id = (uint16_t)strtoul(line, &end, 10);
-            want[k].len = (uint8_t)hexbytes(end + 1, want[k].data, 8);
+        if (!can_frames(v, want)) {
+            return;
         }
-        CHECK(get(v, "can", AX_CAN_FRAMES_PER_SAMPLE) == NULL);
         ax_can_pack(&s, got);
         for (int k = 0; k < (int)AX_CAN_FRAMES_PER_SAMPLE; k++) {
             CHECK_EQ(got[k].id, want[k].id);
             CHECK_EQ(got[k].len, want[k].len);
             CHECK_MEM(got[k].data, want[k].data, 8);
         }
-        uint8_t n_ok = 0;
-        CHECK(ax_can_unpack(want, &d, &n_ok));
-        CHECK_EQ(n_ok, int1(v, "n_ok"));
+        CHECK_EQ(want[0].data[6], int1(v, "crc8"));
+        CHECK_EQ(ax_can_crc8(want), int1(v, "crc8"));
+        CHECK(ax_can_unpack(want, &d));
         CHECK_EQ(d.seq, s.seq & 0xFFFFu);
         CHECK_EQ(d.t_us, s.t_us);
         for (int i = 0; i < 16; i++) {

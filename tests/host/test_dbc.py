@@ -30,12 +30,13 @@ def dbc_view(db, frames: list[tuple[int, bytes]]) -> tuple[int, int, int, list[i
         for j in range(4):
             angles.append(int(sig[f"angle_{4 * k + j}"]) << 4)
             status.append(int(sig[f"status_{4 * k + j}"]))
-    return int(head["seq"]), int(head["t_us"]), int(head["n_ok"]), angles, status
+    return int(head["seq"]), int(head["t_us"]), int(head["crc8"]), angles, status
 
 
 def host_view(frames: list[tuple[int, bytes]]) -> tuple[int, int, int, list[int], list[int]]:
-    s = P.unpack_can([d for _, d in frames])
-    return s.seq, s.t_mcu_us, int(s.valid.sum()), s.raw.tolist(), s.status.tolist()
+    data = [d for _, d in frames]
+    s = P.unpack_can(data)  # raises unless the header's crc8 matches the frames
+    return s.seq, s.t_mcu_us, P.can_crc8(data), s.raw.tolist(), s.status.tolist()
 
 
 def test_dbc_ids_are_the_protocol_ids(db) -> None:

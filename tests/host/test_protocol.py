@@ -10,7 +10,7 @@ import pytest
 from airexo_host import protocol as P
 from cobs import cobs
 from helpers import all_message_examples, sample, samples
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 
@@ -248,22 +248,74 @@ def test_can_round_trip_keeps_12_bits(s: P.Sample) -> None:
     assert (got.age_us == P.AGE_SATURATED).all()  # CAN carries no age: never claim a fresh one
 
 
+def crc8_smbus(data: bytes) -> int:
+    """Independent bitwise CRC-8/SMBUS: poly 0x07, init 0, no reflection, xorout 0."""
+    crc = 0
+    for b in data:
+        crc ^= b
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x07) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
+    return crc
+
+
+def test_crc8_check_value() -> None:
+    # CRC-8/SMBUS check value (reveng catalogue): "123456789" -> 0xF4
+    assert crc8_smbus(b"123456789") == 0xF4
+    assert P.crc8(b"123456789") == 0xF4
+    assert P.crc8(b"56789", P.crc8(b"1234")) == 0xF4
+    assert P.crc8(b"") == 0
+
+
+@given(samples())
+def test_can_header_byte_6_is_the_crc8_of_seq_time_and_the_angle_frames(s: P.Sample) -> None:
+    frames = [d for _, d in P.pack_can(s)]
+    assert frames[0][6] == crc8_smbus(frames[0][:6] + b"".join(frames[1:]))
+    assert frames[0][7] == P.PROTO_VERSION
+
+
 def test_can_rejects_inconsistent_frames() -> None:
     frames = [bytearray(d) for _, d in P.pack_can(sample(9, status=[0] * 8 + [2] * 8))]
     good = [bytes(f) for f in frames]
     assert P.unpack_can(good).valid.sum() == 8
-    bad_nok = list(good)
-    bad_nok[0] = good[0][:6] + b"\x07" + good[0][7:]
+    bad_crc = list(good)
+    bad_crc[0] = good[0][:6] + bytes([good[0][6] ^ 0x01]) + good[0][7:]
     bad_ver = list(good)
     bad_ver[0] = good[0][:7] + b"\x02"
-    bad_status = list(good)
-    bad_status[1] = good[1][:1] + bytes([good[1][1] | 0xF0]) + good[1][2:]
-    for frames_, reason in [(bad_nok, "n_ok"), (bad_ver, "version"), (bad_status, "status")]:
+    bad_status = [bytearray(f) for f in good]  # status 15 in slot 0, CRC made to match: a sender's bug
+    bad_status[1][1] |= 0xF0
+    bad_status[0][6] = crc8_smbus(bytes(bad_status[0][:6]) + b"".join(bad_status[1:]))
+    for frames_, reason in [(bad_crc, "can_crc"), (bad_ver, "version"), (bad_status, "status")]:
         with pytest.raises(P.ProtocolError) as e:
-            P.unpack_can(frames_)
+            P.unpack_can([bytes(f) for f in frames_])
         assert e.value.reason == reason
     with pytest.raises(P.ProtocolError):
         P.unpack_can(good[:4])
+
+
+@given(samples(), st.integers(0, 5 * 8 * 8 - 1))
+def test_can_any_one_bit_flipped_is_refused(s: P.Sample, bit: int) -> None:
+    frames = [bytearray(d) for _, d in P.pack_can(s)]
+    frames[bit // 64][bit // 8 % 8] ^= 1 << bit % 8
+    with pytest.raises(P.ProtocolError) as e:
+        P.unpack_can([bytes(f) for f in frames])
+    assert e.value.reason in ("can_crc", "version")
+
+
+@given(samples(), samples(), st.integers(1, 4))
+def test_can_header_of_one_sample_on_angle_frames_of_another_is_refused_unless_equal(
+    a: P.Sample, b: P.Sample, j: int
+) -> None:
+    """The splice of A's header and frames 1..j-1 with B's frames j..4 decodes only if it is A itself,
+    or (CRC-8 being 8 bits) in about 1 of 256 random cases; assume those away and it is refused."""
+    fa, fb = [d for _, d in P.pack_can(a)], [d for _, d in P.pack_can(b)]
+    mix = fa[:j] + fb[j:]
+    assume(mix == fa or crc8_smbus(mix[0][:6] + b"".join(mix[1:])) != mix[0][6])
+    if mix == fa:
+        assert P.unpack_can(mix).seq == a.seq & 0xFFFF
+    else:
+        with pytest.raises(P.ProtocolError) as e:
+            P.unpack_can(mix)
+        assert e.value.reason == "can_crc"
 
 
 def test_sample_arrays_have_the_documented_dtypes() -> None:

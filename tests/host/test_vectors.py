@@ -134,7 +134,7 @@ MESSAGE_TYPES = {
     "CMD_GET_INFO",
     "CMD_GET_HEALTH",
 }
-OTHER_TYPES = {"CRC16", "CRC32", "COBS", "MODBUS_REQUEST", "CAN", "INVALID"}
+OTHER_TYPES = {"CRC8", "CRC16", "CRC32", "COBS", "MODBUS_REQUEST", "CAN", "CAN_INVALID", "INVALID"}
 
 
 def test_the_file_holds_only_known_vector_types_and_covers_every_message() -> None:
@@ -160,6 +160,16 @@ def test_invalid_vectors_are_rejected_for_the_same_reason(v: dict) -> None:
     assert HOST_REJECT.get(e.value.reason) == v["reject"]
     dec = P.FrameDecoder(accept=P.DEVICE_TYPES | P.HOST_TYPES)
     assert dec.feed(b"\x00" + v["wire"]) == []
+
+
+@pytest.mark.parametrize("v", of("CRC8"), ids=lambda v: v["name"])
+def test_crc8_vectors(v: dict) -> None:
+    assert P.crc8(v["data"]) == one(v, "crc")
+
+
+def test_crc8_check_value_is_in_the_vectors() -> None:
+    # CRC-8/SMBUS check value: "123456789" -> 0xF4
+    assert any(v["data"] == b"123456789" and one(v, "crc") == 0xF4 for v in of("CRC8"))
 
 
 @pytest.mark.parametrize("v", of("CRC32"), ids=lambda v: v["name"])
@@ -209,4 +219,17 @@ def test_can_vectors_pack_and_unpack(v: dict) -> None:
     assert got.seq == one(v, "seq") & 0xFFFF and got.t_mcu_us == one(v, "t_us")
     assert got.raw.tolist() == [a & 0xFFF0 for a in v["angle"]]
     assert got.status.tolist() == v["status"]
-    assert int(got.valid.sum()) == one(v, "n_ok")
+    assert v["can"][0][1][6] == one(v, "crc8") == P.can_crc8([d for _, d in v["can"]])
+
+
+@pytest.mark.parametrize("v", of("CAN_INVALID"), ids=lambda v: v["name"])
+def test_can_invalid_vectors_are_refused(v: dict) -> None:
+    assert v["reject"] == "CRC"
+    assert [cid for cid, _ in v["can"]] == [P.CAN_ID_BASE + k for k in range(P.CAN_FRAMES_PER_SAMPLE)]
+    with pytest.raises(P.ProtocolError) as e:
+        P.unpack_can([d for _, d in v["can"]])
+    assert e.value.reason == "can_crc"
+
+
+def test_there_are_can_join_vectors() -> None:
+    assert len(of("CAN_INVALID")) >= 2

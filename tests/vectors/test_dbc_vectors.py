@@ -51,6 +51,20 @@ def can_vectors() -> list[dict[str, list[str]]]:
 VECS = can_vectors()
 
 
+def crc8_smbus(data: bytes) -> int:
+    """CRC-8/SMBUS: poly 0x07, init 0, no reflection, xorout 0 ("123456789" -> 0xF4)."""
+    crc = 0
+    for b in data:
+        crc ^= b
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x07) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
+    return crc
+
+
+def test_crc8_check_value() -> None:
+    assert crc8_smbus(b"123456789") == 0xF4
+
+
 def ints(v: dict[str, list[str]], key: str) -> list[int]:
     return [int(x) for x in v[key][0].split()]
 
@@ -61,6 +75,8 @@ def test_dbc_loads_with_five_classic_frames() -> None:
     assert all(m.length == 8 and not m.is_fd and not m.is_extended_frame for m in db.messages)
     angles = db.get_message_by_frame_id(0x101)
     assert angles.get_signal_by_name("status_0").choices[2] == "TIMEOUT"
+    crc = db.get_message_by_frame_id(0x100).get_signal_by_name("crc8")
+    assert (crc.start, crc.length, crc.byte_order, crc.is_signed) == (48, 8, "little_endian", False)
 
 
 def test_there_are_can_vectors() -> None:
@@ -78,8 +94,9 @@ def test_dbc_decodes_and_encodes_the_firmware_frames(vec: dict[str, list[str]]) 
     assert [fid for fid, _ in frames] == [0x100, 0x101, 0x102, 0x103, 0x104]
 
     head = db.decode_message(frames[0][0], frames[0][1])
-    assert head == {"seq": seq & 0xFFFF, "t_us": t_us, "n_ok": ints(vec, "n_ok")[0], "version": 1}
-    assert head["n_ok"] == sum(1 for s in status if s == 0)
+    assert head == {"seq": seq & 0xFFFF, "t_us": t_us, "crc8": ints(vec, "crc8")[0], "version": 1}
+    # crc8: CRC-8/SMBUS of header bytes 0..5 then the data of frames 1..4 (airexo_proto.h)
+    assert head["crc8"] == crc8_smbus(frames[0][1][:6] + b"".join(d for _, d in frames[1:]))
     assert db.encode_message(0x100, head) == frames[0][1]
 
     for k in range(1, 5):

@@ -52,19 +52,19 @@ def test_socketcan_stream_matches_the_host_link(tmp_path: Path) -> None:
     time.sleep(2.0)  # the CLI opens the socket before the frames go out
     bus = can.Bus(interface="socketcan", channel=VCAN)
     try:
-        # As the firmware sends them: the 5 frames of a sample back to back (the host drops
-        # a sample with a gap inside it), samples ~1 ms apart (a small vcan queue).
+        # Frames ~0.2 ms apart as on a busy bus (the host uses no timing: a sample's frames may
+        # come spread out), samples ~1 ms apart (a small vcan queue).
         sent = 0
         for i, msg in enumerate(can.LogReader(str(log))):
             bus.send(msg)
             sent += 1
-            if i % 5 == 4:
-                time.sleep(0.001)
+            time.sleep(0.001 if i % 5 == 4 else 0.0002)
     finally:
         bus.shutdown()
     out, err = host.communicate(timeout=30)
     got, want = _samples(out), {s[0]: s for s in _samples(uart.stdout)}
-    # The host drops a sample whose frames come more than 400 µs apart (the sender here is
-    # Python on a shared machine: it may be descheduled mid-sample), but never makes one up.
+    # The CLI may still be starting when the first frames go out, and a socket queue may drop
+    # frames; a sample that lost frames is dropped whole, and frames of two samples joined are
+    # refused by the header's CRC-8 (all but ~1 in 256 joins; docs/protocol.md, CAN).
     assert len(got) >= 0.9 * (sent // 5), err
     assert all(g == want[g[0]] for g in got)

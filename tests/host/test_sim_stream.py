@@ -222,7 +222,7 @@ def test_can_path_gives_the_same_samples_as_the_uart(sim: Path, tmp_path: Path) 
 
     f = virtual(sim, tmp_path, 300, "no_reply=0.05,bad_crc=0.05", "--can-log", str(tmp_path / "v.can.log"))
     uart, _ = replay_samples(f["cap"])
-    # The log's timestamps are the sim's send times: kept, so the transport's frame-gap check runs.
+    # The log's timestamps are the sim's send times (kept; the receiver does not use them).
     tx = can.Bus(interface="virtual", channel="airexo-test", preserve_timestamps=True)
     rx_transport = CanTransport("virtual:airexo-test", base_id=P.CAN_ID_BASE)
     rx_transport.open()
@@ -241,7 +241,8 @@ def test_can_path_gives_the_same_samples_as_the_uart(sim: Path, tmp_path: Path) 
     finally:
         rx_transport.close()
         tx.shutdown()
-    assert rx_transport.incomplete == 0 and rx_transport.late == 0 and r.dropped == 0
+    # every sample of the core's packer passes the receiver's CRC-8 check
+    assert rx_transport.incomplete == 0 and not r.decoder.rejects and r.dropped == 0
     assert len(got) == n // 5
     assert [(s.seq, s.t_mcu_us, s.status.tolist(), s.raw.tolist()) for s in got] == [
         (s.seq, s.t_mcu_us, s.status.tolist(), (s.raw & 0xFFF0).tolist()) for s in uart[: len(got)]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import errno
 import json
+import math
 import os
 import select
 import subprocess
@@ -196,44 +197,132 @@ class _ListBus:
         pass
 
 
-@settings(max_examples=100, deadline=None)
-@given(st.lists(st.booleans(), min_size=5 * 12, max_size=5 * 12))
-def test_can_frames_lost_at_random_never_make_a_wrong_sample(keep: list[bool]) -> None:
-    sent = [sample(s, 100 * s, status=[s % 9] * 16, raw=16 * s) for s in range(12)]
-    # Receive timestamps as on a real bus: one sample per ms, its 5 frames back to back.
-    msgs = [
-        can.Message(arbitration_id=cid, data=d, is_extended_id=False, timestamp=1.0 + i * 1e-3 + k * 111e-6)
-        for i, s in enumerate(sent)
-        for k, (cid, d) in enumerate(P.pack_can(s))
+def _msg(cid: int, data: bytes, t: float = 0.0) -> can.Message:
+    return can.Message(arbitration_id=cid, data=data, is_extended_id=False, timestamp=t)
+
+
+def _seen(s: P.Sample) -> tuple:
+    """What CAN carries of a sample: seq (16 bits), time, 12-bit angles, statuses."""
+    return s.seq & 0xFFFF, s.t_mcu_us, (s.raw & 0xFFF0).tolist(), s.status.tolist()
+
+
+@st.composite
+def _one_joint_moving(draw: st.DrawFn) -> list[P.Sample]:
+    """A stream in which one joint (slot 15, the right gripper) moves within 256 counts while the other
+    joints hold and every status stays: any two samples' angle frames differ only in one byte (the low
+    byte of slot 15's 12-bit count). CRC-8 detects every error burst of up to 8 bits, so each join of
+    two samples' frames is refused here whatever is lost; arbitrary samples are a 1-in-256 matter
+    (test_can_joins_of_moving_samples_pass_the_crc_about_1_in_256)."""
+    raw = draw(st.lists(st.integers(0, 0xFFFF), min_size=16, max_size=16))
+    status = draw(st.lists(st.integers(0, P.ST_COUNT - 1), min_size=16, max_size=16))
+    high = draw(st.integers(0, 15)) << 12  # slot 15's 12-bit count = high nibble + a moving byte
+    pos = draw(st.lists(st.integers(0, 255), min_size=12, max_size=12))
+    t0 = draw(st.integers(0, 0xFFFFFFFF - 12 * 2000))
+    return [
+        P.Sample.make(s, t0 + 2000 * s, [*raw[:15], high | p << 4], [0] * 16, status)
+        for s, p in enumerate(pos)
     ]
-    kept = [m for m, k in zip(msgs, keep, strict=True) if k]
-    t = CanTransport("virtual:unused", base_id=P.CAN_ID_BASE, bus=_ListBus(kept))
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    _one_joint_moving(),
+    st.lists(st.booleans(), min_size=5 * 12, max_size=5 * 12),
+    st.lists(st.integers(0, 5 * 12), max_size=6),
+    st.lists(st.floats(0.0, 5e-3), min_size=5 * 12, max_size=5 * 12),
+)
+def test_can_frames_lost_or_reordered_never_make_a_sample_that_was_not_sent(
+    sent: list[P.Sample], keep: list[bool], swaps: list[int], gaps: list[float]
+) -> None:
+    """Frames lost at random, neighbours swapped, any receive timing (0 to 5 ms between frames): every
+    sample the stream yields is one that was sent, each at most once. With losses only, every sample
+    whose 5 frames all arrived is yielded."""
+    tagged = [(i, cid, d) for i, s in enumerate(sent) for cid, d in P.pack_can(s)]
+    kept = [f for f, k in zip(tagged, keep, strict=True) if k]
+    for w in swaps:
+        if w + 1 < len(kept):
+            kept[w], kept[w + 1] = kept[w + 1], kept[w]
+    times = [1.0 + sum(gaps[: n + 1]) for n in range(len(kept))]
+    bus = _ListBus([_msg(cid, d, ts) for (_, cid, d), ts in zip(kept, times, strict=True)])
+    t = CanTransport("virtual:unused", base_id=P.CAN_ID_BASE, bus=bus)
     r = StreamReader(t)
-    got = r.poll(0)
-    complete = [s for i, s in enumerate(sent) if all(keep[5 * i : 5 * i + 5])]
-    assert [(g.seq, g.t_mcu_us, g.raw.tolist(), g.status.tolist()) for g in got] == [
-        (s.seq, s.t_mcu_us, (s.raw & 0xFFF0).tolist(), s.status.tolist()) for s in complete
-    ]
+    got = [_seen(g) for g in r.poll(0)]
+    want = [_seen(s) for s in sent]
+    assert all(g in want for g in got), "a sample that was not sent"
+    assert len({g[0] for g in got}) == len(got), "a sample yielded twice"
+    if not any(w + 1 < len(kept) for w in swaps):
+        whole = [_seen(s) for i, s in enumerate(sent) if all(keep[5 * i : 5 * i + 5])]
+        assert got == whole
 
 
 def test_can_frames_of_two_samples_never_join_into_one() -> None:
-    """Sample 1 loses frames 3, 4 and sample 2 its header, 1, 2: frames 1..4 carry no sample number, so
-    only the timing (a sample's frames come back to back) tells 1's frames 1, 2 from 2's frames 3, 4."""
+    """Sample 1 loses frames 3, 4 and sample 2 its header, 1, 2: the survivors come in order, and
+    frames 1..4 carry no sample number. With no timestamps at all, the header's CRC-8 refuses them."""
     a = sample(1, 100, status=[1] * 16, raw=0x100)
     b = sample(2, 1100, status=[2] * 16, raw=0x200)
     fa, fb = P.pack_can(a), P.pack_can(b)
-    t0, frame_s, period_s = 10.0, 111e-6, 1e-3
-
-    def msg(cid: int, data: bytes, t: float) -> can.Message:
-        return can.Message(arbitration_id=cid, data=data, is_extended_id=False, timestamp=t)
-
-    frames = [msg(*fa[k], t0 + k * frame_s) for k in (0, 1, 2)]
-    frames += [msg(*fb[k], t0 + period_s + k * frame_s) for k in (3, 4)]
+    frames = [_msg(*fa[k]) for k in (0, 1, 2)] + [_msg(*fb[k]) for k in (3, 4)]
     t = CanTransport("virtual:unused", base_id=P.CAN_ID_BASE, bus=_ListBus(frames))
-    assert StreamReader(t).poll(0) == []
-    assert t.late == 1
-    # Without timestamps the same frames would be taken for a sample: n_ok (0 = 0) cannot tell.
-    untimed = [msg(m.arbitration_id, bytes(m.data), 0.0) for m in frames]
-    t2 = CanTransport("virtual:unused", base_id=P.CAN_ID_BASE, bus=_ListBus(untimed))
-    (mixed,) = StreamReader(t2).poll(0)
-    assert mixed.status.tolist() == [1] * 8 + [2] * 8
+    r = StreamReader(t)
+    assert r.poll(0) == []
+    assert t.incomplete == 0  # whole and in order: only the check can tell
+    assert r.decoder.rejects["can_crc"] == 1
+    assert r.summary()["rejects"] == {"can_crc": 1}
+    # the next sample that arrives whole is taken
+    c = sample(3, 2100, status=[0] * 16, raw=0x300)
+    t._bus = _ListBus([_msg(*f) for f in P.pack_can(c)])
+    assert [_seen(g) for g in r.poll(0)] == [_seen(c)]
+
+
+def _smooth_motion(n: int) -> list[P.Sample]:
+    """n samples at 500 Hz of all 16 joints swinging (0.2..1.7 Hz, up to +-70 deg), statuses OK."""
+    out = []
+    for i in range(n):
+        t = i * 2e-3
+        raw = [int(0x8000 + 0x3000 * math.sin(2 * math.pi * (0.2 + 0.1 * k) * t + k)) for k in range(16)]
+        out.append(P.Sample.make(i, 2000 * i, raw, [0] * 16, [0] * 16))
+    return out
+
+
+def test_can_joins_of_moving_samples_pass_the_crc_about_1_in_256() -> None:
+    """The limit of an 8-bit check: of all joins of two samples' frames (header and frames 1..j-1 of
+    one, j..4 of a later one within 20 samples), CRC-8 lets about 1 in 256 through. Such a join needs
+    at least 5 frames lost in a row; what it yields is each slot's genuine (angle, status) from one of
+    the two samples, under the earlier sample's seq and time."""
+    sent = _smooth_motion(300)
+    frames = [[d for _, d in P.pack_can(s)] for s in sent]
+    joins = passed = 0
+    for a in range(len(sent)):
+        for b in range(a + 1, min(a + 21, len(sent))):
+            for j in range(1, 5):
+                mix = frames[a][:j] + frames[b][j:]
+                if mix == frames[a]:
+                    continue
+                joins += 1
+                passed += P.can_crc8(mix) == mix[0][6]
+    assert joins > 20000
+    assert passed / joins < 2 / 256, f"{passed} of {joins} joins pass the CRC-8"
+
+
+def test_can_samples_with_frames_0_2_ms_apart_all_arrive() -> None:
+    """A busy bus spaces a sample's frames out: 100 samples with 0.2 ms (or more: this machine's sleep)
+    between frames, on python-can's virtual bus with real receive times. None is lost."""
+    tx = can.Bus(interface="virtual", channel="airexo-paced")
+    t = CanTransport("virtual:airexo-paced", base_id=P.CAN_ID_BASE)
+    t.open()
+    sent = _smooth_motion(100)
+    try:
+        for s in sent:
+            for cid, d in P.pack_can(s):
+                tx.send(can.Message(arbitration_id=cid, data=d, is_extended_id=False))
+                time.sleep(0.2e-3)
+        r = StreamReader(t)
+        got: list[P.Sample] = []
+        deadline = time.monotonic() + 10
+        while len(got) < len(sent) and time.monotonic() < deadline:
+            got += r.poll(0.05)
+    finally:
+        t.close()
+        tx.shutdown()
+    assert [_seen(g) for g in got] == [_seen(s) for s in sent]
+    assert r.dropped == 0 and t.incomplete == 0 and not r.decoder.rejects

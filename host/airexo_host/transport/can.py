@@ -3,7 +3,12 @@
 The firmware sends each sample as 5 classic frames, ids base+0 (header) .. base+4, in order. This
 transport only reassembles them: a header starts a sample, frames 1..4 must follow in order, anything
 else drops the partial sample (counted in ``incomplete``). A complete sample is handed on as the 40
-data bytes of its 5 frames; decoding them is the protocol's job.
+data bytes of its 5 frames; decoding them is the protocol's job, and so is the check that they are
+one sample's: frames 1..4 carry no sample number, so when the end of one sample and the start of the
+next are lost the survivors still come in order and are handed on as one record. The header's CRC-8
+over the sample's content (docs/protocol.md, CAN) refuses such a record: ``protocol.unpack_can``
+raises reason ``can_crc``, which the stream counts in ``decoder.rejects["can_crc"]``. No timing is
+used: a busy bus that spaces a sample's frames out loses nothing.
 """
 
 from __future__ import annotations
@@ -27,15 +32,8 @@ class CanTransport(Transport):
     framing = "can"
     writable = False
 
-    def __init__(self, spec: str, base_id: int, bus: object | None = None, max_gap_s: float = 400e-6) -> None:
+    def __init__(self, spec: str, base_id: int, bus: object | None = None) -> None:
         super().__init__(spec)
-        # Frames 1..4 carry no sample number: if the end of one sample and the start of the next are
-        # lost, the survivors would join into one wrong sample. The firmware sends a sample's 5 frames
-        # back to back (~111 us each at 1 Mbit/s), so a longer gap inside a sample means frames were
-        # lost. Needs receive timestamps (SocketCAN's; a zero timestamp disables the check).
-        self.max_gap_s = max_gap_s
-        self._last_ts = 0.0
-        self.late = 0  # partial samples dropped because a frame came too long after the previous one
         self.interface, self.channel = parse_spec(spec)
         self.base_id = base_id
         self._bus = bus  # an already open can.BusABC (tests), else opened here
@@ -77,11 +75,6 @@ class CanTransport(Transport):
         if msg.is_remote_frame or len(msg.data) != 8:
             self._drop()
             return None
-        ts = float(msg.timestamp or 0.0)
-        if self._parts and ts and self._last_ts and ts - self._last_ts > self.max_gap_s:
-            self.late += 1
-            self._drop()
-        self._last_ts = ts
         if k == 0:
             self._drop()
             self._parts = [bytes(msg.data)]

@@ -305,7 +305,7 @@ def inside_module(points: np.ndarray, frame: np.ndarray, margin: float = 0.0) ->
 
 
 def _clashes(path: list[np.ndarray], modules: Sequence[np.ndarray]) -> int:
-    """Sample points of the path's middle legs that pass through a module case (the stubs touch on purpose)."""
+    """Sample points of the path's middle legs inside a module case (the stubs touch it on purpose)."""
     n = 0
     for a, b in itertools.pairwise(path[1:-1]):
         t = np.linspace(0, 1, 40)[:, None]

@@ -1,4 +1,4 @@
-"""Printed parts: closed meshes, fit on the printer, STEP for each, the joint module the same on every robot."""
+"""Printed parts: closed meshes, fit the bed, STEP for each, the joint module the same on every robot."""
 
 from __future__ import annotations
 

@@ -1,0 +1,63 @@
+"""cad/ASSEMBLY.md: its pictures exist and are small, its limiter table is the model's."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import numpy as np
+from airexo_cad import guide
+from airexo_cad.parts import limiter_stop_disc
+from airexo_cad.render import COLOURS, Scene, render
+from conftest import REPO
+from PIL import Image
+
+DOC = REPO / "cad" / "ASSEMBLY.md"
+
+
+def test_every_step_has_its_picture_in_the_guide():
+    text = DOC.read_text()
+    refs = re.findall(r"!\[[^\]]*\]\((guide/[^)]+\.png)\)", text)
+    names = {step.__name__ for step in guide.STEPS}
+    assert (
+        len(refs) == len(names) == 9
+    )  # print, module, limiter, linkages, gripper, base, wiring, power-up, calib
+    for ref in refs:
+        path = REPO / "cad" / ref
+        assert path.exists(), f"{ref} missing: run `make cad-guide`"
+        assert path.stat().st_size < 200_000, f"{ref} is {path.stat().st_size} B (limit 200 KB)"
+        with Image.open(path) as img:
+            assert img.format == "PNG" and img.width >= 800
+
+
+def test_limiter_table_matches_the_rizon4_model(generated):
+    rows = {
+        r["joint"]: r for r in json.loads((generated["rizon4"] / "joints.json").read_text())["arms"]["left"]
+    }
+    table = {}
+    for line in DOC.read_text().splitlines():
+        m = re.match(r"\| (joint\d|gripper) \| ([^|]+) \| [^|]+ \| [^|]+ \| ([\d.]+) \|", line)
+        if m:
+            table[f"left_{m.group(1)}"] = (
+                [float(x.replace("−", "-")) for x in m.group(2).split(",")],
+                float(m.group(3)),
+            )
+    assert set(table) == set(rows)
+    for joint, (seats, short) in table.items():
+        assert sorted(seats) == rows[joint]["ball_seats_deg"], joint
+        assert short == round(rows[joint]["shortfall_deg"], 1), joint
+
+
+def test_renderer_draws_the_named_part(tmp_path):
+    from airexo_cad.mesh import to_mesh
+
+    sc = Scene()
+    sc.add(to_mesh(limiter_stop_disc().solid, 0.3, 0.6), None, "limiter")
+    path = tmp_path / "disc.png"
+    render(sc, path, "test", size=(400, 300))
+    rgb = np.asarray(Image.open(path).convert("RGB")).reshape(-1, 3).astype(int)
+    orange = np.array(COLOURS["limiter"])
+    # Lit or shaded, the disc's pixels keep the hue of its colour: mostly red, some green, little blue.
+    near = (rgb[:, 0] > rgb[:, 2] + 60) & (rgb[:, 1] > rgb[:, 2] + 20)
+    assert near.mean() > 0.05, "the part is not in the picture"
+    assert orange[0] > orange[2]

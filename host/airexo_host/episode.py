@@ -404,25 +404,89 @@ def next_episode_dir(root: Path, prefix: str = "episode") -> Path:
 
 
 # ---- image codecs ---------------------------------------------------------------------------------------
+# PNG is written and read here with zlib alone (8-bit RGB, filter 0), so recording and training need
+# no OpenCV; JPEG (real cameras, smaller files) goes through OpenCV.
+_PNG_SIG = b"\x89PNG\r\n\x1a\n"
+
+
+def _png_chunk(kind: bytes, data: bytes) -> bytes:
+    import zlib
+
+    return (
+        struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+    )
+
+
+def _png_encode(rgb: np.ndarray) -> bytes:
+    import zlib
+
+    h, w, _ = rgb.shape
+    rows = np.zeros((h, 1 + 3 * w), np.uint8)
+    rows[:, 1:] = rgb.reshape(h, 3 * w)
+    ihdr = struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0)
+    return (
+        _PNG_SIG
+        + _png_chunk(b"IHDR", ihdr)
+        + _png_chunk(b"IDAT", zlib.compress(rows.tobytes(), 1))
+        + _png_chunk(b"IEND", b"")
+    )
+
+
+def _png_decode(data: bytes) -> np.ndarray | None:
+    import zlib
+
+    if not data.startswith(_PNG_SIG):
+        return None
+    pos, idat, w = 8, b"", 0
+    h = 0
+    while pos + 8 <= len(data):
+        n, kind = struct.unpack_from(">I4s", data, pos)
+        body = data[pos + 8 : pos + 8 + n]
+        if kind == b"IHDR":
+            w, h, depth, ctype, _, _, _ = struct.unpack(">IIBBBBB", body)
+            if depth != 8 or ctype != 2:
+                return None  # not our own layout: let OpenCV read it
+        elif kind == b"IDAT":
+            idat += body
+        pos += 12 + n
+    raw = np.frombuffer(zlib.decompress(idat), np.uint8).reshape(h, 1 + 3 * w)
+    if raw[:, 0].any():
+        return None  # filtered rows (another writer): OpenCV
+    return raw[:, 1:].reshape(h, w, 3).copy()
+
+
 def encode_image(rgb: np.ndarray, codec: str = "png", quality: int = 90) -> bytes:
+    rgb = np.ascontiguousarray(rgb, np.uint8)
+    if codec == "png":
+        return _png_encode(rgb)
+    if codec != "jpeg":
+        raise EpisodeError(f"unknown image codec {codec!r}: use png or jpeg")
     import cv2
 
-    bgr = np.ascontiguousarray(rgb[..., ::-1])
-    if codec == "png":
-        ok, buf = cv2.imencode(".png", bgr, [cv2.IMWRITE_PNG_COMPRESSION, 1])
-    elif codec == "jpeg":
-        ok, buf = cv2.imencode(".jpg", bgr, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
-    else:
-        raise EpisodeError(f"unknown image codec {codec!r}: use png or jpeg")
+    ok, buf = cv2.imencode(
+        ".jpg", np.ascontiguousarray(rgb[..., ::-1]), [cv2.IMWRITE_JPEG_QUALITY, int(quality)]
+    )
     if not ok:
         raise EpisodeError(f"could not encode a {rgb.shape} image as {codec}")
     return buf.tobytes()
 
 
 def decode_image(data: bytes, codec: str = "png") -> np.ndarray:
+    try:
+        img = _png_decode(data) if codec == "png" else None
+    except (zlib_error(), ValueError, struct.error):
+        raise EpisodeError(f"a {codec} frame could not be decoded (corrupt bytes)") from None
+    if img is not None:
+        return img
     import cv2
 
-    img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
-    if img is None:
+    bgr = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+    if bgr is None:
         raise EpisodeError(f"a {codec} frame could not be decoded (corrupt bytes)")
-    return np.ascontiguousarray(img[..., ::-1])
+    return np.ascontiguousarray(bgr[..., ::-1])
+
+
+def zlib_error() -> type[Exception]:
+    import zlib
+
+    return zlib.error

@@ -31,7 +31,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--task", default="gather_balls", help="state/action joints: gather_balls | shelf | all")
     p.add_argument("--small", action="store_true", help="small model and schedule that train on the CPU")
     p.add_argument("--epochs", type=int, help="epochs (default: paper 10 pretrain / 1000 finetune)")
-    p.add_argument("--max-steps", type=int, help="stop after this many optimiser steps in total")
+    p.add_argument(
+        "--max-steps", type=int, help="train this many optimiser steps in total (overrides --epochs)"
+    )
     p.add_argument("--batch-size", type=int, help="batch size (default 64)")
     p.add_argument("--lr", type=float, help="learning rate (default: paper 2e-5 / 1e-5)")
     p.add_argument("--chunk", type=int, help="action chunk length (default 20; small 10)")

@@ -12,6 +12,7 @@ where a stopped run left off.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import asdict, dataclass, field
@@ -205,9 +206,8 @@ def train_act(
         epoch0, step = int(state["epoch"]), int(state["step"])
         history, best = list(state["history"]), float(state["best_val"])
     steps_per_epoch = max(1, math.ceil(len(tr) / tcfg.batch_size))
-    total = tcfg.epochs * steps_per_epoch
-    if tcfg.max_steps is not None:
-        total = min(total, tcfg.max_steps)
+    # a step budget wins over the epoch count: as many epochs as it takes
+    total = tcfg.max_steps if tcfg.max_steps is not None else tcfg.epochs * steps_per_epoch
     rng = np.random.default_rng(tcfg.seed + epoch0)
     bar = tqdm(total=total, initial=min(step, total), disable=not progress, desc=f"{tcfg.stage}", unit="step")
     t_start = time.monotonic()
@@ -238,7 +238,7 @@ def train_act(
             _save(ck, out / "best.pt")
 
     try:
-        for epoch in range(epoch0, tcfg.epochs):
+        for epoch in itertools.count(epoch0):
             if step >= total:
                 break
             model.train()

@@ -1,0 +1,153 @@
+"""Recording from the firmware-in-the-loop sim: full-rate samples with host times, camera frames with
+their own times, teleop robot rows, episode control from stdin lines, and a SIGKILL losing <= 1 s."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from airexo_host.episode import Episode, list_episodes
+from airexo_host.record import parse_command
+from airexo_host.transport.sim import REPO_ROOT
+
+SIM = REPO_ROOT / "build" / "hil_sim" / "airexo-sim"
+pytestmark = pytest.mark.skipif(not SIM.exists(), reason="simulator not built (make native)")
+CLI = [sys.executable, "-m", "airexo_host.cli"]
+
+
+def _run(args: list[str], **kw) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        CLI + args, capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL, **kw
+    )
+
+
+def test_keys_and_lines_map_to_commands() -> None:
+    assert [parse_command(x) for x in ("s", "start\n", "e", "n", "d", "q", "STOP", "zz")] == [
+        "start",
+        "start",
+        "stop",
+        "next",
+        "discard",
+        "quit",
+        "stop",
+        None,
+    ]
+
+
+def test_record_wild_episodes_at_stream_rate(tmp_path: Path) -> None:
+    r = _run(["record", "--out", str(tmp_path), "--episodes", "2", "--episode-seconds", "2", "--autostart"])
+    assert r.returncode == 0, r.stderr
+    eps = list_episodes([tmp_path])
+    assert len(eps) == 2
+    for p in eps:
+        ep = Episode.load(p)
+        assert ep.complete and ep.mode == "wild"
+        t = ep.enc["t_host"]
+        assert np.all(np.isfinite(t)) and np.all(np.diff(t) > 0)
+        # every sample the stream delivered (no gaps) at the sim's ~30-40 Hz
+        assert ep.dropped_samples == 0
+        assert 25 < len(t) / ep.duration_s < 60
+        cam = ep.cameras["cam0"]
+        assert 12 <= len(cam) <= 25  # 10 fps for 2 s
+        # camera times interleave with the encoder times (one clock)
+        assert t[0] - 0.2 < cam.t_host[0] < t[-1]
+        _, q, ok = ep.exo_joints()
+        assert q.shape == (len(t), 14) and ok.mean() > 0.9
+
+
+def test_record_teleop_has_robot_rows_inside_limits(tmp_path: Path) -> None:
+    r = _run(
+        [
+            "record",
+            "--mode",
+            "teleop",
+            "--out",
+            str(tmp_path),
+            "--episodes",
+            "1",
+            "--episode-seconds",
+            "2",
+            "--autostart",
+            "--teleop-rate",
+            "50",
+        ]
+    )
+    assert r.returncode == 0, r.stderr
+    ep = Episode.load(list_episodes([tmp_path])[0])
+    assert ep.robot is not None and 60 < len(ep.robot) < 130  # 50 Hz for 2 s
+    lo, hi = np.array(ep.meta["robot"]["lower"]), np.array(ep.meta["robot"]["upper"])
+    assert np.all(ep.robot["q_cmd"] >= lo - 1e-9) and np.all(ep.robot["q_cmd"] <= hi + 1e-9)
+    # the robot follows the commands (the sim backend) within a step
+    assert np.abs(ep.robot["q_cmd"] - ep.robot["q_meas"]).max() < 0.2
+
+
+def test_stdin_lines_control_episodes(tmp_path: Path) -> None:
+    p = subprocess.Popen(
+        [*CLI, "record", "--out", str(tmp_path), "--no-camera"],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert p.stdin is not None
+        time.sleep(2.5)  # sim start and calibration second
+        for line, wait in (("start", 1.0), ("next", 1.0), ("discard", 0.5), ("start", 1.0), ("stop", 0.5)):
+            p.stdin.write(line + "\n")
+            p.stdin.flush()
+            time.sleep(wait)
+        p.stdin.write("quit\n")
+        p.stdin.flush()
+        _, err = p.communicate(timeout=20)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 0, err
+    kept = list_episodes([tmp_path])
+    # 0 saved by next, 1 discarded, then a new 1 recorded and stopped
+    assert [k.name for k in kept] == ["episode_000000", "episode_000001"]
+    assert all(Episode.load(k).complete for k in kept)
+    # the discarded one is kept aside, not deleted
+    assert len(list((tmp_path / ".trash").iterdir())) == 1
+
+
+def test_sigkill_loses_at_most_one_second(tmp_path: Path) -> None:
+    p = subprocess.Popen(
+        [*CLI, "record", "--out", str(tmp_path), "--autostart"],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert p.stderr is not None
+        lines: list[str] = []
+        t_end = time.monotonic() + 30
+        while not any("started" in x for x in lines) and time.monotonic() < t_end and p.poll() is None:
+            lines.append(p.stderr.readline())
+        assert any("started" in x for x in lines), "".join(lines)
+        time.sleep(3.0)
+        t_kill = time.monotonic()
+        os.kill(p.pid, signal.SIGKILL)
+        p.wait(10)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    ep = Episode.load(list_episodes([tmp_path])[0])
+    assert ep.meta["status"] == "recording"  # interrupted, and still loads
+    last = ep.enc["t_host"][-1]
+    assert t_kill - last <= 1.0, f"lost {t_kill - last:.2f} s"
+    assert len(ep.cameras["cam0"]) > 0 and t_kill - ep.cameras["cam0"].t_host[-1] <= 1.0
+    _, q, _ = ep.exo_joints()
+    assert len(q) > 50
+
+
+def test_real_device_without_calibration_is_refused(tmp_path: Path) -> None:
+    r = _run(["record", "--port", "/dev/null", "--out", str(tmp_path)])
+    assert r.returncode == 2 and "--calib" in r.stderr and len(r.stderr.strip().splitlines()) == 1

@@ -1,0 +1,28 @@
+# Demonstrations and learning (issue 6). Included by the top Makefile; VENV, PY, BUILD exist.
+# `make learn-demo`: synthetic sim episodes -> LeRobot export -> ACT pretrain (in the wild) ->
+# fine-tune (teleop) -> run-policy on the sim robot, all on the CPU with the small config.
+LEARN_OUT ?= $(BUILD)/learn-demo
+LEARN_STEPS ?= 300
+
+.PHONY: learn-setup learn-demo learn-test learn-bench
+
+# torch, pyarrow, av, opencv, tqdm (torch from PyPI is the CUDA build, ~5 GB)
+learn-setup: setup
+	$(PY) -m pip install -q -e 'host[learn]'
+
+learn-demo: setup native
+	rm -rf $(LEARN_OUT)
+	$(PY) -m airexo_host.learn.synth $(LEARN_OUT)/wild --seeds 1-8 --mode wild >/dev/null
+	$(PY) -m airexo_host.learn.synth $(LEARN_OUT)/teleop --seeds 21-24 --mode teleop >/dev/null
+	$(VENV)/bin/airexo-host record --out $(LEARN_OUT)/wild --episodes 1 --episode-seconds 5 --autostart </dev/null
+	$(VENV)/bin/airexo-host export --format lerobot $(LEARN_OUT)/wild $(LEARN_OUT)/teleop --out $(LEARN_OUT)/lerobot
+	$(VENV)/bin/airexo-host train --stage pretrain $(LEARN_OUT)/wild --out $(LEARN_OUT)/pre --small --max-steps $(LEARN_STEPS)
+	$(VENV)/bin/airexo-host train --stage finetune --init $(LEARN_OUT)/pre/last.pt $(LEARN_OUT)/teleop \
+	  --out $(LEARN_OUT)/ft --small --max-steps $(LEARN_STEPS)
+	$(VENV)/bin/airexo-host run-policy $(LEARN_OUT)/ft/last.pt --robot sim --seconds 10 --summary-json
+
+learn-test: setup native
+	$(PY) -m pytest tests/learn
+
+learn-bench: setup
+	$(PY) bench/run.py learn

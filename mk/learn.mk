@@ -14,7 +14,7 @@ learn-demo: setup native
 	rm -rf $(LEARN_OUT)
 	$(PY) -m airexo_host.learn.synth $(LEARN_OUT)/wild --seeds 1-8 --mode wild >/dev/null
 	$(PY) -m airexo_host.learn.synth $(LEARN_OUT)/teleop --seeds 21-24 --mode teleop >/dev/null
-	$(VENV)/bin/airexo-host record --out $(LEARN_OUT)/wild --episodes 1 --episode-seconds 5 --autostart </dev/null
+	$(VENV)/bin/airexo-host record --out $(LEARN_OUT)/wild --task gather_balls --episodes 1 --episode-seconds 5 --autostart </dev/null
 	$(VENV)/bin/airexo-host export --format lerobot $(LEARN_OUT)/wild $(LEARN_OUT)/teleop --out $(LEARN_OUT)/lerobot
 	$(VENV)/bin/airexo-host train --stage pretrain $(LEARN_OUT)/wild --out $(LEARN_OUT)/pre --small --max-steps $(LEARN_STEPS)
 	$(VENV)/bin/airexo-host train --stage finetune --init $(LEARN_OUT)/pre/last.pt $(LEARN_OUT)/teleop \

@@ -81,7 +81,10 @@ class KeyControl:
             if not ready:
                 continue
             if self.tty:
-                ch = os.read(self._fd, 1).decode(errors="ignore")
+                try:
+                    ch = os.read(self._fd, 1).decode(errors="ignore")
+                except OSError:
+                    return  # the terminal went away
                 if not ch:
                     return
                 cmd = parse_command(ch)
@@ -107,6 +110,8 @@ class KeyControl:
 
     def close(self) -> None:
         self._stop.set()
+        if self.tty:
+            self._thread.join(1.0)  # a line reader may block in readline(); a key reader does not
         if self._old is not None:
             import termios
 
@@ -199,6 +204,7 @@ class Recorder:
         self.latest_deg = np.zeros(16)
         self._ep_dropped0 = 0
         self._cam_dropped0: dict[str, int] = {}
+        self._pending: list[Any] = []  # samples since the last teleop cycle
 
     @property
     def recording(self) -> bool:
@@ -321,7 +327,7 @@ class Recorder:
             self.writer.add_samples(samples)
             self.stats.samples += len(samples)
         if self.teleop is not None:
-            self._pending = getattr(self, "_pending", []) + samples
+            self._pending += samples
             now = time.monotonic()
             if now >= self._next_cycle:
                 cmd = self.teleop.cycle(now, self._pending)

@@ -143,3 +143,15 @@ def test_ensemble_of_consistent_predictions_is_exact(coef: list[float], chunk: i
         e.add(tp, np.stack([traj(tp + (i + 1) / fps) for i in range(chunk)]))
     tau = (n - 1) / fps + 1 / fps
     assert np.allclose(e.get(tau), traj(tau), atol=1e-9)
+
+
+def test_defaults_are_the_papers_hyper_parameters() -> None:
+    # FACTS.md "Learning": hidden 1024, feedforward 6400, KL weight 10, chunk 20, latent 32,
+    # 4 encoder layers; pretrain lr 2e-5 / 10 epochs, fine-tune lr 1e-5 / 1000 epochs, batch 64
+    from airexo_host.learn.act import ACTConfig
+    from airexo_host.learn.train import PAPER
+
+    c = ACTConfig()
+    assert (c.hidden, c.ff, c.kl_weight, c.chunk, c.latent_dim, c.enc_layers) == (1024, 6400, 10.0, 20, 32, 4)
+    assert PAPER["pretrain"] == {"lr": 2e-5, "epochs": 10, "batch_size": 64}
+    assert PAPER["finetune"] == {"lr": 1e-5, "epochs": 1000, "batch_size": 64}

@@ -151,3 +151,27 @@ def test_sigkill_loses_at_most_one_second(tmp_path: Path) -> None:
 def test_real_device_without_calibration_is_refused(tmp_path: Path) -> None:
     r = _run(["record", "--port", "/dev/null", "--out", str(tmp_path)])
     assert r.returncode == 2 and "--calib" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_single_keys_on_a_terminal_and_the_terminal_is_restored() -> None:
+    import termios
+
+    from airexo_host.record import KeyControl
+
+    master, slave = os.openpty()
+    with os.fdopen(slave, "r") as tty_in:
+        before = termios.tcgetattr(slave)
+        keys = KeyControl(tty_in)
+        try:
+            assert keys.tty
+            os.write(master, b"sxnq")
+            got: list[str] = []
+            t_end = time.monotonic() + 5
+            while len(got) < 4 and time.monotonic() < t_end:
+                got += keys.get()
+                time.sleep(0.02)
+        finally:
+            keys.close()
+        assert got == ["start", "stop", "next", "quit"]
+        assert termios.tcgetattr(slave) == before  # cbreak mode undone
+    os.close(master)

@@ -27,6 +27,14 @@ def generated(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     return out
 
 
+@pytest.fixture(scope="session")
+def arms() -> dict:
+    """The left arm's layout (module frames, linkage solids) per robot, built once."""
+    from airexo_cad import assembly, kinematics
+
+    return {r: assembly.build_arm(kinematics.robot(r), 0.8) for r in ROBOTS}
+
+
 # -- a small URDF reader, independent of the generator's own maths ----------------------------------------
 
 

@@ -68,11 +68,10 @@ def test_right_arm_is_the_mirror_image_of_the_left(generated, robot):
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
-def test_each_linkage_meets_the_faces_of_the_modules_it_joins(generated, robot):
-    from airexo_cad import assembly as A
+def test_each_linkage_meets_the_faces_of_the_modules_it_joins(generated, arms, robot):
     from airexo_cad import spec
 
-    arm = A.build_arm(K.robot(robot), SCALE)
+    arm = arms[robot]
     stl = generated[robot] / "stl"
     for link in arm.linkages:
         i = link.index
@@ -97,22 +96,21 @@ def distance_to_mesh(mesh: trimesh.Trimesh, point: np.ndarray) -> float:
     return float(np.linalg.norm(closest - point, axis=1).min())
 
 
-def test_scale_is_a_parameter(tmp_path):
-    from airexo_cad.generate import generate
+def test_scale_is_a_parameter():
+    from airexo_cad import assembly as A
 
-    generate("rizon4", 0.7, tmp_path, step=False)
-    chain = urdf_chain(tmp_path / "airexo_rizon4.urdf", "left_flange")[1:]
-    got = [float(np.linalg.norm(j["origin"][:3, 3])) for j in chain]
-    assert got == pytest.approx([0.7 * d for d in K.joint_distances(K.robot("rizon4"))], abs=2e-6)
+    arm = A.build_arm(K.robot("rizon4"), 0.7)
+    got = [float(np.linalg.norm(o[:3, 3])) / 1000 for o in arm.joint_origins]
+    assert got == pytest.approx([0.7 * d for d in K.joint_distances(K.robot("rizon4"))], abs=1e-9)
+    assert [ln.span_mm / 1000 for ln in arm.linkages] == pytest.approx(got, abs=1e-9)
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
-def test_no_two_module_cases_overlap_at_the_zero_pose(robot):
-    from airexo_cad import assembly as A
+def test_no_two_module_cases_overlap_at_the_zero_pose(arms, robot):
     from airexo_cad import spec
     from airexo_cad.parts import inside_module
 
-    arm = A.build_arm(K.robot(robot), SCALE)
+    arm = arms[robot]
     frames, t = [], np.eye(4)
     for o, m in zip(arm.joint_origins[:-1], arm.modules, strict=True):
         t = t @ o
@@ -125,3 +123,25 @@ def test_no_two_module_cases_overlap_at_the_zero_pose(robot):
             if i != j:
                 pts = (fj @ surface.T).T[:, :3]
                 assert not inside_module(pts, fi).any(), f"modules {i + 1} and {j + 1} overlap"
+
+
+@pytest.mark.parametrize("robot", ["rizon4", "ur5"])
+def test_pinocchio_loads_the_exoskeleton_urdf(generated, robot):
+    """The live view and the teleop code load URDFs with pinocchio: same joints, same order, same motion."""
+    import pinocchio as pin
+
+    path = str(urdf_path(generated[robot], robot))
+    model = pin.buildModelFromUrdf(path)
+    dof = K.robot(robot).dof
+    names = [model.names[i] for i in range(1, model.njoints)]
+    want = [f"{s}_joint{i}" for s in ("left", "right") for i in [*range(1, dof + 1), "gripper"]]
+    assert names == [w.replace("_jointgripper", "_gripper") for w in want]
+    visuals = pin.buildGeomFromUrdf(model, path, pin.GeometryType.VISUAL)
+    assert visuals.ngeoms > 4 * dof
+    data = model.createData()
+    q = np.random.default_rng(1).uniform(-1, 1, model.nq)
+    pin.forwardKinematics(model, data, q)
+    chain = arm_chain(generated[robot], robot, "left")
+    mine = chain_fk(chain, q[:dof])[-2]  # after joint n's motion and the flange origin
+    flange = data.oMi[dof].homogeneous @ chain[-1]["origin"]
+    assert np.allclose(flange[:3, 3], mine[:3, 3], atol=1e-9)

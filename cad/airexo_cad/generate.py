@@ -21,6 +21,7 @@ from .mesh import oriented_extents, to_mesh, write_stl
 from .parts import PartModel, fits
 
 STEP_TIMESTAMP = "2000-01-01T00:00:00"  # fixed, so regenerating does not churn the files
+GRIPPER_BUS_ID = 8  # the encoder bus: ids 1-7 joints, 8 gripper (a 6-joint arm leaves 7 unused)
 
 
 @dataclass
@@ -277,7 +278,7 @@ def joint_table(exo: A.Exo) -> dict:
         rows.append(
             {
                 "joint": f"{side}_gripper",
-                "bus_id": exo.robot.dof + 1,
+                "bus_id": GRIPPER_BUS_ID,
                 "encoder_sign": flip,
                 "ball_seats_deg": sorted(round(s * flip, 3) if abs(s) != 180 else 180.0 for s in g.seats_deg),
                 "balls": g.balls,

@@ -29,6 +29,8 @@ def test_limiter_covers_the_robot_range_or_reports_the_shortfall(generated, robo
             assert r["balls"] == len(r["ball_seats_deg"]) >= 1
             assert all(abs(s / STEP - round(s / STEP)) < 1e-6 for s in r["ball_seats_deg"]), r
         assert [r["joint"] for r in rows][-1] == f"{side}_gripper"
+        # The encoder bus numbers joints 1..7 and the gripper 8 (FACTS.md), whatever the arm's joint count.
+        assert [r["bus_id"] for r in rows] == [*range(1, len(rows)), 8]
 
 
 @pytest.mark.parametrize("robot", ROBOTS)

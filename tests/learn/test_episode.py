@@ -170,3 +170,23 @@ def test_encoder_record_layout_is_fixed() -> None:
         56,
         88,
     ]
+
+
+def test_host_library_works_without_the_learn_extra() -> None:
+    # the CLI imports every command module at start-up: none may need torch, OpenCV, av or pyarrow
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "for m in ('torch', 'cv2', 'av', 'pyarrow', 'tqdm'): sys.modules[m] = None\n"
+        "from airexo_host.cli import build_parser, main\n"
+        "build_parser()\n"
+        "import airexo_host.record, airexo_host.learn.synth, airexo_host.learn.data\n"
+        "from airexo_host.episode import decode_image, encode_image\n"
+        "import numpy as np\n"
+        "assert (decode_image(encode_image(np.ones((4, 4, 3), np.uint8))) == 1).all()\n"
+        "sys.exit(main(['train', 'x', '--out', 'y']))\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "pip install 'airexo-host[learn]'" in r.stderr, r.stderr

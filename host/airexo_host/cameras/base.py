@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import queue
 import threading
-import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
@@ -123,8 +122,3 @@ class CameraThread:
             self._thread.join(2.0)
         self.camera.close()
 
-
-def sleep_until(t: float) -> None:
-    d = t - time.monotonic()
-    if d > 0:
-        time.sleep(d)

@@ -1,6 +1,6 @@
 """Learning from demonstrations: datasets from episodes, ACT, VINN, training and deployment.
 
-Only ``synth`` and ``tasks`` work without torch; everything else imports it (pip install
+Only ``synth``, ``tasks`` and ``data`` work without torch; everything else imports it (pip install
 'airexo-host[learn]'). Command modules import from here inside ``run()`` so the CLI starts
 without the extra.
 """

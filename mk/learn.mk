@@ -6,11 +6,17 @@ LEARN_STEPS ?= 300
 
 .PHONY: learn-setup learn-demo learn-test learn-bench
 
-# torch, pyarrow, av, opencv, tqdm (torch from PyPI is the CUDA build, ~5 GB)
-learn-setup: setup
+# torch, pyarrow, av, opencv, tqdm (torch from PyPI is the CUDA build, ~5 GB). `make test` needs
+# them: the end-to-end learning tests run on every clean clone, they are not skipped.
+$(VENV)/.learn-installed: host/pyproject.toml $(VENV)/.installed
 	$(PY) -m pip install -q -e 'host[learn]'
+	touch $@
 
-learn-demo: setup native
+learn-setup: setup $(VENV)/.learn-installed
+
+TEST_PREREQS += $(VENV)/.learn-installed
+
+learn-demo: learn-setup native
 	rm -rf $(LEARN_OUT)
 	$(PY) -m airexo_host.learn.synth $(LEARN_OUT)/wild --seeds 1-8 --mode wild >/dev/null
 	$(PY) -m airexo_host.learn.synth $(LEARN_OUT)/teleop --seeds 21-24 --mode teleop >/dev/null
@@ -21,8 +27,8 @@ learn-demo: setup native
 	  --out $(LEARN_OUT)/ft --small --max-steps $(LEARN_STEPS)
 	$(VENV)/bin/airexo-host run-policy $(LEARN_OUT)/ft/last.pt --robot sim --seconds 10 --summary-json
 
-learn-test: setup native
+learn-test: learn-setup native
 	$(PY) -m pytest tests/learn
 
-learn-bench: setup
+learn-bench: learn-setup
 	$(PY) bench/run.py learn

@@ -205,7 +205,7 @@ class EpisodeWriter:
         """Close and move the episode into ``trash`` (kept, never deleted: discarding is undoable)."""
         self.close("discarded")
         trash.mkdir(parents=True, exist_ok=True)
-        dest = trash / f"{self.path.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+        dest = trash / f"{self.path.name}-{time.strftime('%Y%m%d-%H%M%S')}-{time.monotonic_ns() % 10**6}"
         shutil.move(str(self.path), dest)
         return dest
 

@@ -282,7 +282,11 @@ class Recorder:
             import shutil
 
             trash.mkdir(parents=True, exist_ok=True)
-            dest = trash / self.last_saved.name
+            # a time suffix: a number freed by a discard may be recorded and discarded again
+            dest = (
+                trash
+                / f"{self.last_saved.name}-{time.strftime('%Y%m%d-%H%M%S')}-{time.monotonic_ns() % 10**6}"
+            )
             shutil.move(str(self.last_saved), dest)
             self.stats.saved.remove(str(self.last_saved))
             self.stats.episodes_saved -= 1

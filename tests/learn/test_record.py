@@ -175,3 +175,49 @@ def test_single_keys_on_a_terminal_and_the_terminal_is_restored() -> None:
         assert got == ["start", "stop", "next", "quit"]
         assert termios.tcgetattr(slave) == before  # cbreak mode undone
     os.close(master)
+
+
+class _FakeReader:
+    """A stream that delivers one valid sample per poll, on an unsynced clock."""
+
+    def __init__(self) -> None:
+        from airexo_host.clock import ClockMap
+
+        self.clock = ClockMap()
+        self.dropped = 0
+        self.rate_hz = 0.0
+        self.info = None
+        self.seq = 0
+
+    def poll(self, timeout: float) -> list:
+        from airexo_host.protocol import Sample
+
+        self.seq += 1
+        return [Sample.make(self.seq, 1000 * self.seq, [100] * 16)]
+
+
+def test_recorder_commands_from_code_never_lose_an_episode(tmp_path: Path) -> None:
+    from airexo_host.record import Recorder
+
+    rec = Recorder(_FakeReader(), tmp_path, "wild", {"task": "t"}, log=lambda m: None)
+    rec.command("start")
+    for _ in range(5):
+        rec.step(0.0)
+    rec.command("next")  # saves 0, starts 1
+    rec.step(0.0)
+    rec.command("stop")
+    rec.command("discard")  # idle: the episode just saved goes to .trash
+    rec.command("start")  # reuses number 1
+    rec.step(0.0)
+    rec.command("stop")
+    rec.command("discard")  # the reused number discarded again: both kept apart in .trash
+    rec.command("quit")
+    assert rec.quit
+    kept = list_episodes([tmp_path])
+    assert [k.name for k in kept] == ["episode_000000"]
+    assert len(Episode.load(kept[0]).enc) == 5
+    trashed = sorted((tmp_path / ".trash").iterdir())
+    assert len(trashed) == 2 and all((t / "encoders.bin").stat().st_size == 104 for t in trashed)
+    # no clock map: host times anchored on arrival, still increasing with the MCU clock
+    t = Episode.load(kept[0]).enc["t_host"]
+    assert np.all(np.isfinite(t)) and np.allclose(np.diff(t), 1e-3)

@@ -6,15 +6,14 @@ LEARN_STEPS ?= 300
 
 .PHONY: learn-setup learn-demo learn-test learn-bench
 
-# torch, pyarrow, av, opencv, tqdm (torch from PyPI is the CUDA build, ~5 GB). `make test` needs
-# them: the end-to-end learning tests run on every clean clone, they are not skipped.
-$(VENV)/.learn-installed: host/pyproject.toml $(VENV)/.installed
+# torch, pyarrow, av, opencv, tqdm (torch from PyPI is the CUDA build, ~5 GB). The dev extra that
+# `make setup` installs includes them, so `make test` runs the learning tests on a clean clone;
+# this target is for a venv set up without the dev extra.
+$(VENV)/.learn-installed: host/pyproject.toml
 	$(PY) -m pip install -q -e 'host[learn]'
 	touch $@
 
 learn-setup: setup $(VENV)/.learn-installed
-
-TEST_PREREQS += $(VENV)/.learn-installed
 
 learn-demo: learn-setup native
 	rm -rf $(LEARN_OUT)

@@ -204,8 +204,19 @@ int sim_run_realtime(char *err, size_t err_len)
     fflush(stdout);
     const uint64_t t0 = mono_ns();
     const uint64_t run_ns = s->opt.seconds > 0.0 ? (uint64_t)(s->opt.seconds * 1e9) : UINT64_MAX;
+    /* A host killed with SIGKILL cannot stop its sim: end when the parent is gone (we are
+     * re-parented), or the orphan would serve a pty nobody reads, forever, at 15 % of a core. */
+    const pid_t parent = getppid();
+    uint64_t t_parent = t0;
     while (!g_sim_stop && mono_ns() - t0 < run_ns) {
         rt_iteration(fd, &blocked);
+        if (mono_ns() - t_parent >= 100000000u) {
+            t_parent = mono_ns();
+            if (getppid() != parent) {
+                fprintf(stderr, "airexo-sim: the process that started it is gone; stopping\n");
+                break;
+            }
+        }
     }
     if (s->opt.pty_link != NULL) {
         unlink(s->opt.pty_link);

@@ -340,3 +340,37 @@ def test_a_file_that_is_not_a_capture_is_one_line_and_exit_2(tmp_path: Path) -> 
         f"airexo-host stream: error: {f} holds no AirExo frames (5120 bytes, 20 bad frames): "
         "give a capture from `airexo-host stream --capture FILE`"
     ]
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def test_a_killed_host_does_not_leave_its_sim_running(sim: Path) -> None:
+    # SIGKILL gives the host no chance to stop the sim it started; the sim must notice by itself,
+    # or every crashed session leaves a process serving a pty nobody reads.
+    host = subprocess.Popen(
+        [sys.executable, "-c", "import sys; from airexo_host.cli import main; sys.exit(main())",
+         "stream", "--seconds", "30"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert host.stderr is not None
+        assert "hil-sim" in host.stderr.readline()  # the device-info line: the sim is up and streaming
+        children = Path(f"/proc/{host.pid}/task/{host.pid}/children").read_text().split()
+        sims = [int(c) for c in children if "airexo-sim" in Path(f"/proc/{c}/cmdline").read_text()]
+        assert len(sims) == 1, children
+        host.kill()
+        host.wait(timeout=5)
+        deadline = time.monotonic() + 3.0
+        while _alive(sims[0]) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not _alive(sims[0]), "the sim outlived the host that started it"
+    finally:
+        host.kill()
+        host.wait(timeout=5)

@@ -14,8 +14,7 @@ demo-teleop: setup native
 	$(BUILD)/hil_sim/airexo-sim --virtual --samples 200 --seed 1 --capture $(DEMO_DIR)/calib.bin --truth $(DEMO_DIR)/truth.csv >/dev/null
 	$(VENV)/bin/airexo-host calibrate --replay $(DEMO_DIR)/calib.bin --truth $(DEMO_DIR)/truth.csv --yes --out $(DEMO_DIR)/calib.yaml
 	$(VENV)/bin/airexo-host teleop --robot sim --calib $(DEMO_DIR)/calib.yaml --sim-seed 1 --seconds $(DEMO_SECONDS) --rrd $(DEMO_DIR)/teleop.rrd
-	@$(VENV)/bin/rerun rrd verify $(DEMO_DIR)/teleop.rrd 2>/dev/null
-	@echo "view it: $(VENV)/bin/rerun $(DEMO_DIR)/teleop.rrd"
+	@$(VENV)/bin/rerun rrd verify $(DEMO_DIR)/teleop.rrd 2>/dev/null && echo "rerun rrd verify: $(DEMO_DIR)/teleop.rrd is valid"
 
 # Regenerate the URDF/SRDF files from the published kinematics (host/airexo_host/robots/generate.py).
 robot-models: setup

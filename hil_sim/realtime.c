@@ -97,23 +97,13 @@ static void deliver_host(const uint8_t *buf, size_t n)
 static uint64_t rt_step(int fd, bool *blocked)
 {
     struct sim *s = &g_sim;
-    const uint64_t loop = (uint64_t)s->opt.loop_us * 1000u;
     sim_world_advance_now();
     const uint32_t hint = device_poll();
     s->st.polls++;
     if (fd >= 0) {
         drain_tx(fd, blocked);
     }
-    uint64_t next = s->now_ns + loop;
-    if (hint > 0u) {
-        const uint64_t cand = s->now_ns + (uint64_t)hint * 1000u;
-        const uint64_t ev = sim_world_next_wake();
-        const uint64_t target = cand < ev ? cand : ev;
-        if (target > next) {
-            next = s->now_ns + (target - s->now_ns + loop - 1u) / loop * loop;
-        }
-    }
-    return next;
+    return sim_next_pass(hint, sim_world_next_wake());
 }
 
 /* One wake-up: catch the simulation up to the wall clock, take the host's bytes, sleep until

@@ -662,12 +662,9 @@ bool sim_setup(const struct sim_options *o, char *err, size_t err_len)
 
 /* ---------------------------------------------------------------- virtual time */
 
-void sim_virtual_step(void)
+uint64_t sim_next_pass(uint32_t hint, uint64_t next_event_ns)
 {
-    struct sim *s = &g_sim;
-    world_advance(s->now_ns);
-    const uint32_t hint = device_poll();
-    s->st.polls++;
+    const struct sim *s = &g_sim;
     const uint64_t loop = (uint64_t)s->opt.loop_us * 1000u;
     uint64_t next = s->now_ns + loop;
     if (hint > 0u) {
@@ -675,13 +672,21 @@ void sim_virtual_step(void)
          * rounded up to the main loop's grid: a pass that notices an event starts a whole
          * number of passes after the previous one, as on the MCU (reaction lag < loop). */
         const uint64_t cand = s->now_ns + (uint64_t)hint * 1000u;
-        const uint64_t ev = world_next_event();
-        const uint64_t target = cand < ev ? cand : ev;
+        const uint64_t target = cand < next_event_ns ? cand : next_event_ns;
         if (target > next) {
             next = s->now_ns + (target - s->now_ns + loop - 1u) / loop * loop;
         }
     }
-    s->now_ns = next;
+    return next;
+}
+
+void sim_virtual_step(void)
+{
+    struct sim *s = &g_sim;
+    world_advance(s->now_ns);
+    const uint32_t hint = device_poll();
+    s->st.polls++;
+    s->now_ns = sim_next_pass(hint, world_next_event());
 }
 
 int sim_run_virtual(char *err, size_t err_len)

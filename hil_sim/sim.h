@@ -172,6 +172,9 @@ uint64_t sim_world_next_event(void);
 uint64_t sim_world_next_wake(void); /* real time: replies count once, when whole */
 
 /* One iteration of the virtual loop (advance world, poll, move the clock). */
+/* When the pass after one that returned `hint` is due: one loop later, or (idle) the earlier of
+ * the core's deadline and next_event_ns, rounded up to the main-loop grid. */
+uint64_t sim_next_pass(uint32_t hint, uint64_t next_event_ns);
 void sim_virtual_step(void);
 
 /* Queues a host command frame to the core (as if the host had sent it). */

@@ -12,33 +12,8 @@ from airexo_host.calib import ENCODER_COUNT_DEG, Calibration, circ_deg
 from airexo_host.robot import Robot
 from airexo_host.stream import StreamReader
 from airexo_host.transport.replay import ReplayTransport
-from airexo_host.transport.sim import find_sim
 
 REPO = Path(__file__).resolve().parents[2]
-
-
-def run_sim(tmp: Path, *extra: str) -> tuple[Path, Path]:
-    sim = find_sim()  # TransportError "simulator not built: run `make native`" when it is missing
-    cap, truth = tmp / "cap.bin", tmp / "truth.csv"
-    subprocess.run(
-        [
-            str(sim),
-            "--virtual",
-            "--samples",
-            "400",
-            "--seed",
-            "11",
-            "--capture",
-            str(cap),
-            "--truth",
-            str(truth),
-            *extra,
-        ],
-        check=True,
-        capture_output=True,
-        timeout=60,
-    )
-    return cap, truth
 
 
 def calibrate(*args: str) -> subprocess.CompletedProcess[str]:
@@ -51,8 +26,8 @@ def calibrate(*args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
-def test_sim_calibration_reproduces_truth_within_one_count(tmp_path):
-    cap, truth = run_sim(tmp_path)
+def test_sim_calibration_reproduces_truth_within_one_count(tmp_path, virtual_capture):
+    cap, truth = virtual_capture(400, 11)
     out = tmp_path / "cal.yaml"
     r = calibrate("--replay", str(cap), "--truth", str(truth), "--yes", "--out", str(out), "--window", "0.3")
     assert r.returncode == 0, r.stderr
@@ -83,8 +58,8 @@ def test_sim_calibration_reproduces_truth_within_one_count(tmp_path):
     assert "worst error 0.00 counts" in r.stderr or "worst error 1.00 counts" in r.stderr
 
 
-def test_faulty_window_is_refused(tmp_path):
-    cap, truth = run_sim(tmp_path, "--faults", "no_reply=0.2")
+def test_faulty_window_is_refused(tmp_path, virtual_capture):
+    cap, truth = virtual_capture(400, 11, "--faults", "no_reply=0.2")
     out = tmp_path / "cal.yaml"
     r = calibrate("--replay", str(cap), "--truth", str(truth), "--yes", "--out", str(out))
     assert r.returncode == 2

@@ -375,7 +375,7 @@ def test_command_line_errors_are_one_line(robot, tmp_path, argv, message):
     assert len(lines) == 1 and message in lines[0], r.stderr
 
 
-def test_ctrl_c_ends_teleop_cleanly(robot, tmp_path):
+def test_ctrl_c_ends_teleop_cleanly(robot, tmp_path, virtual_capture):
     """A real SIGINT to `airexo-host teleop` on the sim: exit 0 within a second or two, with the
     summary, and the simulator stopped with it."""
     import json
@@ -385,27 +385,10 @@ def test_ctrl_c_ends_teleop_cleanly(robot, tmp_path):
     import time
     from pathlib import Path
 
-    from airexo_host.transport.sim import find_sim
 
     host = str(Path(sys.executable).with_name("airexo-host"))
-    cap, truth, cal = tmp_path / "c.bin", tmp_path / "t.csv", tmp_path / "c.yaml"
-    subprocess.run(
-        [
-            str(find_sim()),
-            "--virtual",
-            "--samples",
-            "100",
-            "--seed",
-            "1",
-            "--capture",
-            str(cap),
-            "--truth",
-            str(truth),
-        ],
-        check=True,
-        capture_output=True,
-        timeout=60,
-    )
+    cal = tmp_path / "c.yaml"
+    cap, truth = virtual_capture(100, 1)
     subprocess.run(
         [host, "calibrate", "--replay", str(cap), "--truth", str(truth), "--yes", "--out", str(cal)],
         check=True,

@@ -13,7 +13,6 @@ from pathlib import Path
 import numpy as np
 from airexo_host.robot import Robot
 from airexo_host.safety import Command, Hold
-from airexo_host.transport.sim import find_sim
 from airexo_host.view import LiveView
 
 BIN = Path(sys.executable).parent
@@ -43,25 +42,9 @@ def verify(path: Path) -> None:
     assert r.returncode == 0, r.stderr
 
 
-def test_demo_pipeline_writes_a_verified_recording(tmp_path):
-    cap, truth, cal, rrd = (tmp_path / n for n in ("calib.bin", "truth.csv", "calib.yaml", "teleop.rrd"))
-    subprocess.run(
-        [
-            str(find_sim()),
-            "--virtual",
-            "--samples",
-            "200",
-            "--seed",
-            "1",
-            "--capture",
-            str(cap),
-            "--truth",
-            str(truth),
-        ],
-        check=True,
-        capture_output=True,
-        timeout=60,
-    )
+def test_demo_pipeline_writes_a_verified_recording(tmp_path, virtual_capture):
+    cal, rrd = tmp_path / "calib.yaml", tmp_path / "teleop.rrd"
+    cap, truth = virtual_capture(200, 1)
     host = str(BIN / "airexo-host")
     r = subprocess.run(
         [host, "calibrate", "--replay", str(cap), "--truth", str(truth), "--yes", "--out", str(cal)],
@@ -140,27 +123,10 @@ def test_collisions_and_holds_are_marked(tmp_path):
     )  # the hold and the clamp; the quiet cycle is not logged
 
 
-def test_stream_view(tmp_path):
+def test_stream_view(tmp_path, virtual_capture):
     """`stream --replay CAP --rrd FILE`: the samples drive the robot model and the angle, status
     and rate series; injected faults are reported."""
-    cap = tmp_path / "cap.bin"
-    subprocess.run(
-        [
-            str(find_sim()),
-            "--virtual",
-            "--samples",
-            "150",
-            "--seed",
-            "2",
-            "--capture",
-            str(cap),
-            "--faults",
-            "no_reply=0.05",
-        ],
-        check=True,
-        capture_output=True,
-        timeout=60,
-    )
+    cap, _truth = virtual_capture(150, 2, "--faults", "no_reply=0.05")
     rrd = tmp_path / "s.rrd"
     r = subprocess.run(
         [str(BIN / "airexo-host"), "stream", "--replay", str(cap), "--rrd", str(rrd)],

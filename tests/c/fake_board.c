@@ -340,6 +340,21 @@ void fb_collect(void)
     }
 }
 
+struct ax_config fb_default_config(void)
+{
+    struct ax_config c;
+    memset(&c, 0, sizeof c);
+    c.n_buses = 2;
+    c.n_encoders = 16;
+    for (unsigned b = 0; b < 2; b++) {
+        c.bus[b] = (struct ax_bus_cfg){115200, 1750, 5000};
+    }
+    for (unsigned s = 0; s < 16; s++) {
+        c.enc[s] = (struct ax_enc_cfg){(uint8_t)(s / 8), (uint8_t)(s % 8 + 1), AX_PROFILE_AIREXO};
+    }
+    return c;
+}
+
 void fb_clear_out(void)
 {
     fb.host_out_len = 0;

@@ -106,6 +106,10 @@ struct fb_out {
 extern struct fb_out fb_out;
 void fb_collect(void);  /* decodes host_out into fb_out (from the start) */
 void fb_clear_out(void);
+
+/* The device's default layout (2 buses at 115200, ids 1..8 per arm, AirExo profile, silence
+ * 1750 us, timeout 5000 us), written out as a host would send it. */
+struct ax_config fb_default_config(void);
 /* Index of the n-th (0-based) frame of a type in fb_out, or -1. */
 int fb_find(uint8_t type, int nth);
 int fb_count(uint8_t type);

@@ -1,21 +1,7 @@
 /* Configuration block: encode/parse round trip and every refusal, with its field, index and text. */
 #include "check.h"
+#include "fake_board.h"
 #include "protocol.h"
-
-static struct ax_config base(void)
-{
-    struct ax_config c;
-    memset(&c, 0, sizeof c);
-    c.n_buses = 2;
-    c.n_encoders = 16;
-    for (unsigned b = 0; b < 2; b++) {
-        c.bus[b] = (struct ax_bus_cfg){115200, 1750, 5000};
-    }
-    for (unsigned s = 0; s < 16; s++) {
-        c.enc[s] = (struct ax_enc_cfg){(uint8_t)(s / 8), (uint8_t)(s % 8 + 1), AX_PROFILE_AIREXO};
-    }
-    return c;
-}
 
 #define REFUSED(cfg, fld, idx, msg)                     \
     do {                                               \
@@ -28,7 +14,7 @@ static struct ax_config base(void)
 
 static void test_refusals(void)
 {
-    struct ax_config c = base();
+    struct ax_config c = fb_default_config();
     struct ax_cfg_error e;
     CHECK(ax_config_validate(&c, &e));
 
@@ -36,57 +22,57 @@ static void test_refusals(void)
     REFUSED(c, AX_CFG_F_N_BUSES, 0, "config: n_buses 0 outside 1..4");
     c.n_buses = 5;
     REFUSED(c, AX_CFG_F_N_BUSES, 0, "config: n_buses 5 outside 1..4");
-    c = base();
+    c = fb_default_config();
     c.n_encoders = 17;
     REFUSED(c, AX_CFG_F_N_ENCODERS, 0, "config: n_encoders 17 above 16");
-    c = base();
+    c = fb_default_config();
     c.rate_hz = 2001;
     REFUSED(c, AX_CFG_F_RATE, 0, "config: rate_hz 2001 above 2000 (0 = one sample per sweep)");
     c.rate_hz = 2000;
     CHECK(ax_config_validate(&c, &e));
 
-    c = base();
+    c = fb_default_config();
     c.bus[1].baud = 0;
     REFUSED(c, AX_CFG_F_BAUD, 1, "config: bus 2: baud 0 outside 1..10000000");
     c.bus[1].baud = AX_MAX_BAUD + 1;
     REFUSED(c, AX_CFG_F_BAUD, 1, "config: bus 2: baud 10000001 outside 1..10000000");
-    c = base();
+    c = fb_default_config();
     c.bus[0].silence_us = 303; /* 3.5 chars of 10 bits at 115200 = 303.8 us */
     REFUSED(c, AX_CFG_F_SILENCE, 0, "config: bus 1: silence 303 us below 3.5 chars (304 us)");
     c.bus[0].silence_us = 304;
     CHECK(ax_config_validate(&c, &e));
-    c = base();
+    c = fb_default_config();
     c.bus[0].timeout_us = 0;
     REFUSED(c, AX_CFG_F_TIMEOUT, 0, "config: bus 1: timeout 0 us; use 1..65535");
 
-    c = base();
+    c = fb_default_config();
     c.enc[3].bus = 2;
     REFUSED(c, AX_CFG_F_ENC_BUS, 3, "config: encoder 4: bus index 2 not below n_buses 2");
-    c = base();
+    c = fb_default_config();
     c.enc[15].id = 0;
     REFUSED(c, AX_CFG_F_ENC_ID, 15, "config: encoder 16: id 0 outside 1..247");
     c.enc[15].id = 248;
     REFUSED(c, AX_CFG_F_ENC_ID, 15, "config: encoder 16: id 248 outside 1..247");
-    c = base();
+    c = fb_default_config();
     c.enc[0].profile = AX_PROFILE_COUNT;
     REFUSED(c, AX_CFG_F_PROFILE, 0, "config: encoder 1: unknown profile 2 (0 airexo, 1 brt)");
-    c = base();
+    c = fb_default_config();
     c.enc[9].id = 1; /* slot 8 already has id 1 on bus 1 */
     REFUSED(c, AX_CFG_F_DUP_ID, 9, "config: encoder 10: id 1 already used on its bus by encoder 9");
     /* the same id on two different buses is fine (that is the default: ids 1..8 per arm) */
-    c = base();
+    c = fb_default_config();
     CHECK(c.enc[0].id == c.enc[8].id && c.enc[0].bus != c.enc[8].bus);
     CHECK(ax_config_validate(&c, &e));
     /* every id 1..247 is accepted */
     for (unsigned id = 1; id <= 247; id += 16) {
-        c = base();
+        c = fb_default_config();
         for (unsigned s = 0; s < 16; s++) {
             c.enc[s].id = (uint8_t)(id + s > 247 ? s + 1 : id + s);
         }
         CHECK(ax_config_validate(&c, &e));
     }
     /* an empty configuration (every slot disabled) is legal */
-    c = base();
+    c = fb_default_config();
     c.n_encoders = 0;
     CHECK(ax_config_validate(&c, &e));
 }
@@ -101,7 +87,7 @@ static void test_min_silence(void)
 
 static void test_parse(void)
 {
-    struct ax_config c = base();
+    struct ax_config c = fb_default_config();
     c.rate_hz = 300;
     c.flags = AX_CFG_FLAG_CAN;
     c.enc[5].profile = AX_PROFILE_BRT;

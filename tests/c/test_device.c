@@ -12,21 +12,6 @@
 #define T0 1000u
 #define RETRY_SLACK_US 150u /* device.c retries a full link every 100 us */
 
-static struct ax_config default_cfg(void)
-{
-    struct ax_config c;
-    memset(&c, 0, sizeof c);
-    c.n_buses = 2;
-    c.n_encoders = 16;
-    for (unsigned b = 0; b < 2; b++) {
-        c.bus[b] = (struct ax_bus_cfg){115200, 1750, 5000};
-    }
-    for (unsigned s = 0; s < 16; s++) {
-        c.enc[s] = (struct ax_enc_cfg){(uint8_t)(s / 8), (uint8_t)(s % 8 + 1), AX_PROFILE_AIREXO};
-    }
-    return c;
-}
-
 /* 4 buses at 1 Mbaud with the shortest legal gap, 4 encoders each (ids >= 10). */
 static struct ax_config fast_cfg(uint8_t n_buses)
 {
@@ -380,19 +365,19 @@ static void test_config_refused_keeps_old(void)
     struct refusal cases[8];
     int nc = 0;
     struct ax_config c;
-    c = default_cfg();
+    c = fb_default_config();
     c.enc[15].id = 0;
     cases[nc++] = (struct refusal){c, AX_CFG_F_ENC_ID, 15, "config: encoder 16: id 0 outside 1..247"};
-    c = default_cfg();
+    c = fb_default_config();
     c.enc[9].id = 1;
     cases[nc++] = (struct refusal){c, AX_CFG_F_DUP_ID, 9, "config: encoder 10: id 1 already used on its bus by encoder 9"};
-    c = default_cfg();
+    c = fb_default_config();
     c.bus[1].baud = 0;
     cases[nc++] = (struct refusal){c, AX_CFG_F_BAUD, 1, "config: bus 2: baud 0 outside 1..10000000"};
-    c = default_cfg();
+    c = fb_default_config();
     c.enc[2].profile = 7;
     cases[nc++] = (struct refusal){c, AX_CFG_F_PROFILE, 2, "config: encoder 3: unknown profile 7 (0 airexo, 1 brt)"};
-    c = default_cfg();
+    c = fb_default_config();
     c.bus[0].silence_us = 100;
     cases[nc++] = (struct refusal){c, AX_CFG_F_SILENCE, 0, "config: bus 1: silence 100 us below 3.5 chars (304 us)"};
     for (int k = 0; k < nc; k++) {
@@ -410,7 +395,7 @@ static void test_config_refused_keeps_old(void)
     }
     /* 17 encoders: the block cannot even be written with ax_config_encode; build it by hand */
     uint8_t p[AX_CFG_MAX_LEN];
-    c = default_cfg();
+    c = fb_default_config();
     size_t n = ax_config_encode(&c, p);
     p[1] = 17;
     fb_clear_out();
@@ -622,7 +607,7 @@ static void test_seq_gap_equals_drops(void)
 static void test_can_output(void)
 {
     boot();
-    struct ax_config c = default_cfg();
+    struct ax_config c = fb_default_config();
     c.flags = AX_CFG_FLAG_CAN;
     send_config(&c);
     fb_run_for(100000);
@@ -685,7 +670,7 @@ static void test_can_output(void)
 static void test_health_period_and_empty_config(void)
 {
     boot();
-    struct ax_config c = default_cfg();
+    struct ax_config c = fb_default_config();
     c.n_encoders = 0;
     send_config(&c);
     fb_run_for(100);
@@ -756,7 +741,7 @@ static void test_missing_bus_at_power_up(void)
         CHECK_EQ(s.status[i], i < 8 ? AX_ST_OK : AX_ST_TIMEOUT); /* the right arm is flagged, the left works */
     }
     /* a configuration that fits the board clears the error */
-    struct ax_config c = default_cfg();
+    struct ax_config c = fb_default_config();
     c.n_buses = 1;
     c.n_encoders = 8;
     send_config(&c);

@@ -84,7 +84,9 @@ def test_offline_platformio_builds_the_same_image(tmp_path: Path) -> None:
     venv_bin = Path(sys.executable).parent
     pio = venv_bin / "pio"
     if not pio.exists():
-        pytest.skip("platformio is not installed (the `firmware` extra of host/pyproject.toml)")
+        # `make test` installs the firmware extra: a missing pio is a broken set-up, not a skip
+        pytest.fail("platformio is not installed (the `firmware` extra of host/pyproject.toml)",
+                    pytrace=False)
     core = tmp_path / "core"
     subprocess.run([sys.executable, str(FW / "pio" / "setup_core.py"), str(core)], check=True)
     env = {**os.environ, "PLATFORMIO_CORE_DIR": str(core), "PLATFORMIO_BUILD_DIR": str(tmp_path / "pio"),

@@ -224,7 +224,7 @@ def test_stream_matches_the_native_sims_for_the_same_motion_and_seed(run: dict, 
     (A wrong slot or bus mapping on either side shows as hundreds of counts.)"""
     sim = BUILD / "hil_sim" / "airexo-sim"
     if not sim.exists():
-        pytest.skip("build/hil_sim/airexo-sim is not built (make native)")
+        pytest.fail("build/hil_sim/airexo-sim is not built: run `make native`", pytrace=False)
     raw = tmp_path / "native.bin"
     subprocess.run([str(sim), "--virtual", "--samples", "250", "--seed", str(SEED), "--capture", str(raw)],
                    check=True, capture_output=True, timeout=120)

@@ -7,14 +7,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
+from airexo_host.learn.act import ACT, ResNet18, small_config
+from airexo_host.learn.policy import CheckpointError, TemporalEnsemble, load_checkpoint
+from airexo_host.learn.vinn import VINN, VINNConfig
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-torch = pytest.importorskip("torch")
-
-from airexo_host.learn.act import ACT, ResNet18, small_config  # noqa: E402
-from airexo_host.learn.policy import CheckpointError, TemporalEnsemble, load_checkpoint  # noqa: E402
-from airexo_host.learn.vinn import VINN, VINNConfig  # noqa: E402
 
 
 def _batch(b: int = 4, chunk: int = 10):

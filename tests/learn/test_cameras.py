@@ -53,8 +53,7 @@ def test_synthetic_camera_thread_timestamps_and_counts() -> None:
 
 
 def test_opencv_camera_reads_a_video_source(tmp_path: Path) -> None:
-    av = pytest.importorskip("av")
-    pytest.importorskip("cv2")
+    import av
     path = tmp_path / "v.mp4"
     with av.open(str(path), "w") as out:
         st = out.add_stream("mpeg4", rate=10)

@@ -12,22 +12,19 @@ import subprocess
 import sys
 from pathlib import Path
 
+# The learn extra is part of what `make test` installs: an import error here is a failure.
+import av
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
+import torch
+from airexo_host.cli import main
+from airexo_host.episode import list_episodes
+from airexo_host.learn.synth import make_dataset
 
-torch = pytest.importorskip("torch")
-pq = pytest.importorskip("pyarrow.parquet")
-av = pytest.importorskip("av")
-
-from airexo_host.cli import main  # noqa: E402
-from airexo_host.episode import list_episodes  # noqa: E402
-from airexo_host.learn.synth import make_dataset  # noqa: E402
-from airexo_host.transport.sim import REPO_ROOT  # noqa: E402
-
-SIM = REPO_ROOT / "build" / "hil_sim" / "airexo-sim"
 pytestmark = [
     pytest.mark.slow,
-    pytest.mark.skipif(not SIM.exists(), reason="simulator not built (make native)"),
+    pytest.mark.usefixtures("sim_built"),
 ]
 CLI = [sys.executable, "-m", "airexo_host.cli"]
 

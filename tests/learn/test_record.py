@@ -14,10 +14,8 @@ import numpy as np
 import pytest
 from airexo_host.episode import Episode, list_episodes
 from airexo_host.record import parse_command
-from airexo_host.transport.sim import REPO_ROOT
 
-SIM = REPO_ROOT / "build" / "hil_sim" / "airexo-sim"
-pytestmark = pytest.mark.skipif(not SIM.exists(), reason="simulator not built (make native)")
+pytestmark = pytest.mark.usefixtures("sim_built")
 CLI = [sys.executable, "-m", "airexo_host.cli"]
 
 

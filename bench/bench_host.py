@@ -3,10 +3,12 @@
 decode_frames_per_s: FrameDecoder over a sim capture of >= 10^5 SAMPLE frames fed in 64 KiB chunks,
     median of 5 runs, one core (the decoder is single-threaded Python). Target >= 50 000.
 stream_frames_per_s: the same capture through ReplayTransport + StreamReader (unwrap, counters).
-latency_ms_p50 / latency_ms_p99: real-time sim on a pty, 10 s, faults off, 2 buses at 1 Mbaud with
-    3.5-character silence (~500 samples/s, so the p99 rests on thousands of samples): host
-    receive-and-decode time minus the sample's MCU time mapped by the clock map (no wire time on a
-    pty). Target <= 1 ms. It is as good as the machine's scheduler: load_avg_1min is recorded with it.
+latency_ms_p50 / latency_ms_p99: real-time sim on a pty, faults off, 2 buses at 1 Mbaud with
+    3.5-character silence (~440 samples/s): host receive-and-decode time minus the sample's MCU time
+    mapped by the clock map (no wire time on a pty). Target p99 <= 1 ms. It is as good as the machine's
+    scheduler, so it is the median over LATENCY_WINDOWS runs of LATENCY_S each (a fresh sim per run;
+    one preempted burst on a 2-core VM otherwise decides a single window's p99); every window's p99
+    and load_avg_1min are recorded with it.
 """
 
 from __future__ import annotations
@@ -17,10 +19,15 @@ import subprocess
 import tempfile
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from airexo_host.stream import StreamReader
 
 N_FRAMES = 100_000
 RUNS = 5
-LATENCY_S = 10.0
+LATENCY_S = 5.0
+LATENCY_WINDOWS = 3
 LATENCY_SIM = ["--baud", "1000000", "--silence-us", "35"]
 
 
@@ -62,7 +69,7 @@ def _stream_rate(path: Path) -> float:
     return r.samples / dt
 
 
-def _latency() -> dict[str, float]:
+def _latency_window() -> StreamReader:
     from airexo_host.stream import StreamReader
     from airexo_host.transport.sim import SimTransport
 
@@ -76,13 +83,20 @@ def _latency() -> dict[str, float]:
             r.poll(0.05)
     finally:
         t.close()
+    return r
+
+
+def _latency() -> dict[str, object]:
+    runs = [_latency_window() for _ in range(LATENCY_WINDOWS)]
+    p99s = [round(r.latency_ms(99), 4) for r in runs]
     return {
-        "latency_ms_p50": round(r.latency_ms(50), 4),
-        "latency_ms_p99": round(r.latency_ms(99), 4),
-        "latency_samples": len(r.latency_s),
-        "latency_rate_hz": round(r.rate_hz, 2),
-        "latency_dropped": r.dropped,
-        "clock_rtt_min_us": round(r.clock.min_rtt_s * 1e6, 1),
+        "latency_ms_p50": round(statistics.median(r.latency_ms(50) for r in runs), 4),
+        "latency_ms_p99": statistics.median(p99s),
+        "latency_ms_p99_windows": p99s,
+        "latency_samples": sum(len(r.latency_s) for r in runs),
+        "latency_rate_hz": round(statistics.median(r.rate_hz for r in runs), 2),
+        "latency_dropped": sum(r.dropped for r in runs),
+        "clock_rtt_min_us": round(min(r.clock.min_rtt_s for r in runs) * 1e6, 1),
         "latency_sim": " ".join(LATENCY_SIM),
         "load_avg_1min": round(os.getloadavg()[0], 2),
     }

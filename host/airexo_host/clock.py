@@ -41,11 +41,12 @@ class ClockMap:
 
     ``window``: exchanges kept (about a minute at 1 Hz, short enough to follow a drifting crystal);
     ``keep``: fraction of them, shortest round trips first, used for the fit; ``min_span_s``: below this
-    MCU time span the slope is fixed at the nominal 1e-6 s/us, since a slope fitted over a short span is
-    mostly noise.
+    MCU time span the slope is the nominal 1e-6 s/us, anchored on the best recent exchange. A slope
+    fitted over a short span is mostly the round trips' asymmetry: it steps by ~45 us when streaming
+    starts after the idle start-up burst (seen in the sim), which over 0.5 s reads as ~90 ppm of drift.
     """
 
-    def __init__(self, window: int = 64, keep: float = 0.5, min_span_s: float = 0.3) -> None:
+    def __init__(self, window: int = 64, keep: float = 0.5, min_span_s: float = 1.5) -> None:
         self.window = window
         self.keep = keep
         self.min_span_s = min_span_s
@@ -90,7 +91,13 @@ class ClockMap:
             if abs(slope * 1e6 - 1.0) > 1e-3:
                 slope = 1e-6
         else:
-            slope = 1e-6
+            # No slope yet: anchor the nominal-slope line on the best recent exchange, not on the
+            # kept set's middle (which sits in the start-up burst), so unfitted drift cannot pile up.
+            recent = min(ex[-4:], key=lambda e: e.rtt_s)
+            self._slope = 1e-6
+            self._ref_us = recent.mcu_mid_us
+            self._offset = recent.host_mid_s
+            return
         self._slope = slope
         self._ref_us = ref
         self._offset = float(np.mean(h - slope * (m - ref)))

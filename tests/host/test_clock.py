@@ -81,3 +81,27 @@ def test_impossible_exchanges_are_rejected() -> None:
     cm.add(Exchange(10.0, 100, 50, 10.001))  # pong left before the ping arrived
     cm.add(Exchange(10.0, 100, 200, 9.0))  # answered before it was asked
     assert cm.rejected == 2 and not cm.synced
+
+
+def test_quiet_start_burst_does_not_pin_the_fit_while_the_link_gets_busier() -> None:
+    # What StreamReader does: 8 pings 10 ms apart, then 10 Hz. The burst often has the shortest
+    # round trips (the link is idle before streaming starts); if the fit keeps only the globally
+    # shortest ones it stays anchored in the burst's 80 ms, the slope is never fitted, and the
+    # unfitted drift grows the error by 80 us per second. Mapped "now" must stay within 100 us.
+    rng = random.Random(7)
+    offset_us, ppm = 9.87e8, 80.0
+
+    def mcu(h: float) -> int:
+        return round((h * 1e6 + offset_us) * (1 + ppm * 1e-6))
+
+    cm = ClockMap()
+    times = [HOST0 + i * 0.01 for i in range(8)] + [HOST0 + 0.08 + i * 0.1 for i in range(1, 30)]
+    worst = 0.0
+    for i, t0 in enumerate(times):
+        one_way = 30e-6 if i < 8 else rng.uniform(60e-6, 160e-6)  # idle link, then a streaming one
+        t_rx = t0 + one_way
+        cm.add(Exchange(t0, mcu(t_rx), mcu(t_rx + 10e-6), t_rx + 10e-6 + one_way))
+        if t0 - HOST0 >= 0.5:
+            # samples until the next ping are mapped with this fit
+            worst = max(worst, worst_error_us(cm, mcu, [t0 + d for d in (0.0, 0.05, 0.1)]))
+    assert worst < 100, f"clock map off by {worst:.0f} us"

@@ -103,7 +103,7 @@ static bool read_register(const struct encsim_slave *s, uint16_t reg, uint32_t v
 }
 
 static void record_capture(struct encsim_bus *bus, unsigned slot, uint64_t t_ns, uint16_t truth, uint16_t sent,
-                           int fault)
+                           int fault, bool frozen)
 {
     struct encsim_capture *c = &bus->history[slot][bus->history_n[slot] % ENCSIM_HISTORY];
     bus->history_n[slot]++;
@@ -111,6 +111,7 @@ static void record_capture(struct encsim_bus *bus, unsigned slot, uint64_t t_ns,
     c->truth = truth;
     c->sent = sent;
     c->fault = (int8_t)fault;
+    c->frozen = frozen;
     c->corrupted = false;
 }
 
@@ -145,12 +146,19 @@ static void process_frame(struct encsim_bus *bus, uint64_t t_end, uint64_t t_det
     int fault = faults_draw(f, s->slot);
     const uint16_t truth = motion_counts(bus->motion, s->slot, t_end);
     uint32_t value = (s->profile == AX_PROFILE_BRT) ? motion_multiturn(bus->motion, s->slot, t_end) : truth;
+    /* A stuck draw starts an episode (only with a previous value to freeze at); during one
+     * the encoder repeats that value, and the other kinds still hit its replies. */
+    uint32_t frozen_value = s->last_value;
+    bool frozen = faults_stuck(f, s->slot, t_end, false, &frozen_value);
+    const bool started = !frozen && fault == FAULT_STUCK && s->has_last;
+    if (started) {
+        frozen = faults_stuck(f, s->slot, t_end, true, &frozen_value);
+    }
     if (fault == FAULT_STUCK) {
-        if (s->has_last) {
-            value = s->last_value;
-        } else {
-            fault = FAULT_NONE; /* nothing to freeze yet */
-        }
+        fault = FAULT_NONE;
+    }
+    if (frozen) {
+        value = frozen_value;
     }
     s->last_value = value;
     s->has_last = true;
@@ -199,19 +207,20 @@ static void process_frame(struct encsim_bus *bus, uint64_t t_end, uint64_t t_det
     case FAULT_EXCEPTION: rlen = build_exception(r, s->id, fc, EXC_DEVICE_FAILURE); break;
     default: break;
     }
-    record_capture(bus, s->slot, t_end, truth, (uint16_t)(value & 0x0FFFu), fault);
+    record_capture(bus, s->slot, t_end, truth, (uint16_t)(value & 0x0FFFu), fault, frozen);
     bus->reply_len = rlen;
     bus->reply_pos = 0;
     const uint64_t t0 = t_end + bus->latency_ns;
     bus->reply_t0 = t0 > t_detect ? t0 : t_detect;
+    const uint64_t settle = (fault == FAULT_NO_REPLY || fault == FAULT_TRUNCATED)
+                                ? t_end + bus->timeout_ns
+                                : bus->reply_t0 + (uint64_t)rlen * bus->char_ns;
     if (fault != FAULT_NONE) {
-        const uint64_t settle = (fault == FAULT_NO_REPLY || fault == FAULT_TRUNCATED)
-                                    ? t_end + bus->timeout_ns
-                                    : bus->reply_t0 + (uint64_t)rlen * bus->char_ns;
         faults_count(f, fault, s->slot, settle);
-        if (fault != FAULT_STUCK) {
-            faults_count(f, FAULT_DETECTABLE, s->slot, settle);
-        }
+        faults_count(f, FAULT_DETECTABLE, s->slot, settle);
+    }
+    if (started) {
+        faults_count(f, FAULT_STUCK, s->slot, settle); /* one per episode */
     }
     bus->reply_slot = s->slot;
     bus->reply_corrupted = false;
@@ -304,7 +313,7 @@ bool encsim_take_reply(struct encsim_bus *bus, uint64_t now_ns, uint8_t *byte, u
         faults_count(bus->faults, FAULT_BIT_ERROR_REPLY, slot, settle);
         faults_count(bus->faults, FAULT_BIT_ERROR, slot, settle);
         c->corrupted = true;
-        if (c->fault == FAULT_NONE || c->fault == FAULT_STUCK) {
+        if (c->fault == FAULT_NONE) {
             faults_count(bus->faults, FAULT_DETECTABLE, slot, settle); /* not already counted */
         }
     }

@@ -34,15 +34,16 @@ struct encsim_slave {
     uint8_t profile; /* enum ax_profile */
     uint8_t slot;    /* 0..15: which motion-script joint it reads */
     bool has_last;
-    uint32_t last_value; /* value of the previous reply (what a stuck encoder repeats) */
+    uint32_t last_value; /* value of the previous reply (what a stuck encoder freezes at) */
 };
 
 /* One capture: a valid request the slave answered (or was meant to answer). */
 struct encsim_capture {
     uint64_t t_ns;    /* end of the request = capture instant */
     uint16_t truth;   /* script counts 0..4095 at t_ns */
-    uint16_t sent;    /* counts the reply carried (differs from truth only when stuck) */
-    int8_t fault;     /* enum fault_kind drawn for it (FAULT_NONE if clean) */
+    uint16_t sent;    /* counts the reply carried (differs from truth only when frozen) */
+    int8_t fault;     /* per-request enum fault_kind drawn for it (FAULT_NONE if clean; never STUCK) */
+    bool frozen;      /* the encoder was in a stuck episode: sent is the frozen value */
     bool corrupted;   /* a bit error hit its reply */
 };
 

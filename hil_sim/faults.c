@@ -11,9 +11,51 @@ static const char *const k_names[FAULT_COUNTERS] = {
     "bit_error_request", "bit_error_reply", "detectable",
 };
 
+static const char *const k_link_names[LINK_KINDS] = {"link_bit_error", "link_drop"};
+
 const char *fault_name(int kind)
 {
     return (kind >= 0 && kind < FAULT_COUNTERS) ? k_names[kind] : "none";
+}
+
+const char *link_fault_name(int kind) { return (kind >= 0 && kind < LINK_KINDS) ? k_link_names[kind] : "none"; }
+
+static int link_kind_from(const char *s, size_t n)
+{
+    for (int k = 0; k < LINK_KINDS; k++) {
+        if (strlen(k_link_names[k]) == n && strncmp(k_link_names[k], s, n) == 0) {
+            return k;
+        }
+    }
+    return -1;
+}
+
+/* The global items (no @slot): stuck_s and the host-link kinds. 1 parsed, 0 not one, -1 error. */
+static int parse_global(struct faults *f, const char *item, const char *val, char *err, size_t err_len)
+{
+    const size_t n = strlen(item);
+    const bool is_stuck_s = strcmp(item, "stuck_s") == 0;
+    const int lk = link_kind_from(item, n);
+    if (!is_stuck_s && lk < 0) {
+        return 0;
+    }
+    char *re = NULL;
+    errno = 0;
+    const double v = strtod(val, &re);
+    if (is_stuck_s) {
+        if (errno != 0 || re == val || *re != '\0' || !(v >= 0.0 && v <= 3600.0)) {
+            snprintf(err, err_len, "--faults: stuck_s '%s' is not a number of seconds in 0..3600", val);
+            return -1;
+        }
+        f->stuck_ns = (uint64_t)(v * 1e9 + 0.5);
+        return 1;
+    }
+    if (errno != 0 || re == val || *re != '\0' || !(v >= 0.0 && v <= 1.0)) {
+        snprintf(err, err_len, "--faults: rate '%s' for '%s' is not a number in 0..1", val, item);
+        return -1;
+    }
+    f->link_rate[lk] = v;
+    return 1;
 }
 
 static int kind_from(const char *s, size_t n)
@@ -30,6 +72,8 @@ bool faults_parse(struct faults *f, const char *spec, uint64_t seed, char *err, 
 {
     memset(f, 0, sizeof *f);
     rng_seed(&f->rng, seed ^ 0x6661756c7473ULL); /* "faults" */
+    rng_seed(&f->link_rng, seed ^ 0x6c696e6bULL); /* "link" */
+    f->stuck_ns = (uint64_t)(FAULTS_STUCK_S_DEFAULT * 1e9);
     if (spec == NULL) {
         return true;
     }
@@ -51,14 +95,27 @@ bool faults_parse(struct faults *f, const char *spec, uint64_t seed, char *err, 
         }
         *eq = '\0';
         char *at = strchr(item, '@');
+        if (at == NULL) {
+            const int g = parse_global(f, item, eq + 1, err, err_len);
+            if (g < 0) {
+                return false;
+            }
+            if (g > 0) {
+                p += len;
+                p += *p == ',';
+                continue;
+            }
+        }
         int slot_lo = 0;
         int slot_hi = (int)AX_NUM_ENCODERS - 1;
         size_t name_len = at ? (size_t)(at - item) : strlen(item);
         const int kind = kind_from(item, name_len);
         if (kind == FAULT_NONE) {
+            const bool global = link_kind_from(item, name_len) >= 0 || (name_len == 7 && strncmp(item, "stuck_s", 7) == 0);
             snprintf(err, err_len,
-                     "--faults: unknown kind '%.*s'; kinds: no_reply bad_crc wrong_id truncated exception "
-                     "stuck bit_error",
+                     global ? "--faults: '%.*s' applies to the whole device; give it without @slot"
+                            : "--faults: unknown kind '%.*s'; kinds: no_reply bad_crc wrong_id truncated exception "
+                              "stuck bit_error link_bit_error link_drop, and stuck_s=SECONDS",
                      (int)name_len, item);
             return false;
         }
@@ -123,6 +180,61 @@ int faults_draw(struct faults *f, unsigned slot)
     return FAULT_NONE;
 }
 
+bool faults_stuck(struct faults *f, unsigned slot, uint64_t t_ns, bool start, uint32_t *value)
+{
+    if (f->stuck_on[slot] && (t_ns < f->stuck_until[slot] || t_ns == f->stuck_start[slot])) {
+        *value = f->stuck_value[slot];
+        return true;
+    }
+    f->stuck_on[slot] = false;
+    if (!start) {
+        return false;
+    }
+    f->stuck_on[slot] = true;
+    f->stuck_start[slot] = t_ns;
+    f->stuck_until[slot] = t_ns + f->stuck_ns;
+    f->stuck_value[slot] = *value;
+    return true;
+}
+
+static uint8_t flip_bits(struct rng *r, struct bitline *line, double p, uint8_t byte)
+{
+    /* Each bit flips with probability p: equivalent to an exponential clock with
+     * hazard h = -ln(1-p) per bit; skipping whole bytes keeps low rates cheap. */
+    const double h = (p >= 1.0) ? INFINITY : -log1p(-p);
+    for (unsigned bit = 0; bit < 8u; bit++) {
+        if (line->hazard_left <= 0.0) {
+            line->hazard_left = -log1p(-rng_unit(r));
+        }
+        line->hazard_left -= h;
+        if (line->hazard_left <= 0.0) {
+            byte ^= (uint8_t)(1u << bit);
+        }
+    }
+    return byte;
+}
+
+bool faults_link_byte(struct faults *f, uint8_t *byte, unsigned *hit)
+{
+    if (!f->enabled) {
+        return true;
+    }
+    if (f->link_rate[LINK_DROP] > 0.0 && rng_unit(&f->link_rng) < f->link_rate[LINK_DROP]) {
+        f->link_events[LINK_DROP]++;
+        *hit |= 1u << LINK_DROP;
+        return false;
+    }
+    if (f->link_rate[LINK_BIT_ERROR] > 0.0) {
+        const uint8_t b = flip_bits(&f->link_rng, &f->link_line, f->link_rate[LINK_BIT_ERROR], *byte);
+        if (b != *byte) {
+            f->link_events[LINK_BIT_ERROR] += (unsigned)__builtin_popcount((unsigned)(b ^ *byte));
+            *hit |= 1u << LINK_BIT_ERROR;
+            *byte = b;
+        }
+    }
+    return true;
+}
+
 uint32_t faults_uniform(struct faults *f, uint32_t lo, uint32_t hi)
 {
     return lo + (uint32_t)(rng_next(&f->rng) % ((uint64_t)hi - lo + 1u));
@@ -134,19 +246,7 @@ uint8_t faults_line_byte(struct faults *f, struct bitline *line, unsigned slot, 
     if (!f->enabled || p <= 0.0) {
         return byte;
     }
-    /* Each bit flips with probability p: equivalent to an exponential clock with
-     * hazard h = -ln(1-p) per bit; skipping whole bytes keeps low rates cheap. */
-    const double h = (p >= 1.0) ? INFINITY : -log1p(-p);
-    for (unsigned bit = 0; bit < 8u; bit++) {
-        if (line->hazard_left <= 0.0) {
-            line->hazard_left = -log1p(-rng_unit(&f->rng));
-        }
-        line->hazard_left -= h;
-        if (line->hazard_left <= 0.0) {
-            byte ^= (uint8_t)(1u << bit);
-        }
-    }
-    return byte;
+    return flip_bits(&f->rng, line, p, byte);
 }
 
 void faults_count(struct faults *f, int kind, unsigned slot, uint64_t settle_ns)

@@ -6,8 +6,16 @@
  *   no_reply, bad_crc, wrong_id, truncated, exception, stuck: probability per request
  *       (0..1) that the slave answers this way; at most one of them hits a request, so
  *       their sum for a slot must be <= 1.
+ *   stuck starts an episode: the encoder freezes at its previous value and answers every
+ *       request of the next stuck_s seconds (world time) with it in well-formed replies, while
+ *       the motion goes on; stuck_s=0 freezes just that one request. Other kinds still hit the
+ *       frozen encoder's replies; a stuck draw during an episode does nothing.
+ *   stuck_s: episode length in seconds (default FAULTS_STUCK_S_DEFAULT; not a rate, no @slot).
  *   bit_error: probability per data bit on the RS-485 line, both directions (requests
  *       and replies), drawn with exact exponential skipping so low rates cost nothing.
+ *   link_bit_error (per bit), link_drop (per byte lost, as a UART overrun or USB glitch
+ *       would): the device-to-host byte stream (capture file and pty alike); no @slot.
+ *       Counted per frame hit (struct faults link_*), not per slot.
  * Every injection is counted against the slot whose request it hit. A bit error counts
  * once per corrupted transaction: as bit_error_request when it flipped a request (the
  * slave then stays silent: the master sees a timeout) or bit_error_reply when it flipped
@@ -47,6 +55,14 @@ enum fault_kind {
 typedef uint32_t fault_counts[FAULT_COUNTERS][AX_NUM_ENCODERS];
 
 #define FAULT_PENDING 64u
+#define FAULTS_STUCK_S_DEFAULT 3.0
+
+/* Host-link fault kinds (device to host), apart from the per-slot kinds above. */
+enum link_fault {
+    LINK_BIT_ERROR = 0,
+    LINK_DROP,
+    LINK_KINDS
+};
 
 /* An injection not yet visible to the master: it settles when the master can first have
  * finished that attempt (reply end, or request end + its timeout). */
@@ -56,19 +72,29 @@ struct fault_pending {
     uint8_t slot;
 };
 
+/* One direction of one line: the exponential "hazard" left before the next bit flip. */
+struct bitline {
+    double hazard_left;
+};
+
 struct faults {
     double rate[FAULT_SPEC_KINDS][AX_NUM_ENCODERS];
     struct rng rng;
+    uint64_t stuck_ns;                      /* episode length */
+    uint64_t stuck_until[AX_NUM_ENCODERS];  /* episode of a slot covers requests ending < this */
+    uint64_t stuck_start[AX_NUM_ENCODERS];  /* request end that began it (for stuck_s = 0) */
+    bool stuck_on[AX_NUM_ENCODERS];
+    uint32_t stuck_value[AX_NUM_ENCODERS];  /* what the frozen encoder keeps answering */
+    /* host link: its own random stream, so adding link faults leaves the bus draws unchanged */
+    double link_rate[LINK_KINDS];
+    struct rng link_rng;
+    struct bitline link_line;
+    uint64_t link_events[LINK_KINDS]; /* bits flipped, bytes dropped */
     bool enabled; /* off until the world is configured, so set-up traffic is not hit */
     fault_counts injected; /* every injection, counted when it is made */
     fault_counts settled;  /* those whose attempt the master can have finished by now */
     struct fault_pending pend[FAULT_PENDING];
     unsigned pend_n;
-};
-
-/* One direction of one line: the exponential "hazard" left before the next bit flip. */
-struct bitline {
-    double hazard_left;
 };
 
 const char *fault_name(int kind);
@@ -85,6 +111,17 @@ uint32_t faults_uniform(struct faults *f, uint32_t lo, uint32_t hi);
 
 /* Pass one byte through a line with slot's bit error rate; returns the (maybe flipped) byte. */
 uint8_t faults_line_byte(struct faults *f, struct bitline *line, unsigned slot, uint8_t byte);
+
+/* True if slot's encoder is frozen for a request ending at t_ns; starts an episode when
+ * start is set (the caller drew FAULT_STUCK) and value is what it freezes at. */
+bool faults_stuck(struct faults *f, unsigned slot, uint64_t t_ns, bool start, uint32_t *value);
+
+/* Passes one device-to-host byte through the link faults: false if it is lost (link_drop),
+ * else *byte may have bits flipped. *hit gets (1 << LINK_BIT_ERROR) / (1 << LINK_DROP)
+ * or'ed in when it was hit. Off until enabled, like the bus faults. */
+bool faults_link_byte(struct faults *f, uint8_t *byte, unsigned *hit);
+
+const char *link_fault_name(int kind);
 
 /* Counts an injection now; it settles at settle_ns (see faults_settle). */
 void faults_count(struct faults *f, int kind, unsigned slot, uint64_t settle_ns);

@@ -15,7 +15,8 @@ static const char k_usage[] =
     "         --faults SPEC --report FILE --clock-offset-us X --drift-ppm P --profile airexo|brt\n"
     "         --rate HZ --seconds T\n"
     "faults:  kind=rate or kind@slot=rate, comma separated; kinds: no_reply bad_crc wrong_id\n"
-    "         truncated exception stuck (per request) bit_error (per bit)\n";
+    "         truncated exception stuck (per request) bit_error (per bit); stuck_s=SECONDS (episode\n"
+    "         length); host link, no @slot: link_bit_error (per bit) link_drop (per byte)\n";
 
 static void on_signal(int sig)
 {

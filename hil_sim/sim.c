@@ -287,6 +287,49 @@ size_t board_host_tx_space(void)
     return g_sim.opt.realtime ? SIM_HOST_BUF - g_sim.host_tx_count : SIM_HOST_BUF;
 }
 
+static bool link_faults_on(void)
+{
+    const struct faults *f = &g_sim.faults;
+    return f->link_rate[LINK_BIT_ERROR] > 0.0 || f->link_rate[LINK_DROP] > 0.0;
+}
+
+/* The host link with link faults: byte by byte, so each frame's hits are known when the sim's
+ * own (clean) decoder reaches its delimiter and on_sample() records them. The sim decodes what
+ * the core wrote; only the host (capture, pty) gets the faulted bytes. */
+static void host_write_faulted(const uint8_t *data, size_t n)
+{
+    struct sim *s = &g_sim;
+    for (size_t i = 0; i < n; i++) {
+        uint8_t b = data[i];
+        unsigned hit = 0;
+        const bool kept = faults_link_byte(&s->faults, &b, &hit);
+        const bool delim = data[i] == 0u;
+        const bool empty = delim && s->out_len == 0 && !s->out_overflow;
+        if (kept) {
+            if (s->opt.realtime) {
+                s->host_tx[(s->host_tx_head + s->host_tx_count) % SIM_HOST_BUF] = b;
+                s->host_tx_count++;
+            }
+            if (s->capture != NULL && s->capturing) {
+                fputc(b, s->capture);
+            }
+        }
+        /* A lost extra delimiter (00 before a frame after silence) harms nothing: the frame
+         * before ended with its own; a flipped one joins the next frame, so that one is hit. */
+        if (!(empty && hit == (1u << LINK_DROP))) {
+            s->link_hit |= hit;
+        }
+        s->link_taken = false;
+        feed(s->out_acc, &s->out_len, &s->out_overflow, &data[i], 1, true);
+        if (delim && !empty) {
+            if (s->link_hit != 0u && !s->link_taken) {
+                s->st.link_other_frames++;
+            }
+            s->link_hit = 0;
+        }
+    }
+}
+
 size_t board_host_write(const uint8_t *data, size_t len)
 {
     struct sim *s = &g_sim;
@@ -297,6 +340,12 @@ size_t board_host_write(const uint8_t *data, size_t len)
             s->st.host_tx_dropped_bytes += n - space;
             n = space;
         }
+    }
+    if (link_faults_on()) {
+        host_write_faulted(data, n);
+        return n;
+    }
+    if (s->opt.realtime) {
         for (size_t i = 0; i < n; i++) {
             s->host_tx[(s->host_tx_head + s->host_tx_count) % SIM_HOST_BUF] = data[i];
             s->host_tx_count++;
@@ -413,8 +462,27 @@ static void on_sample(const struct ax_sample *smp)
     struct sim_stats *st = &s->st;
     st->samples_total++;
     snapshot(smp->seq);
+    /* Per slot, the kinds whose injections settled since the previous sample: with one sample
+     * per sweep, exactly those that hit the attempt this sample reports (the snapshot identity). */
+    const fault_counts *now_inj = &s->snap[(s->snap_n - 1u) % SIM_SNAPSHOTS].injected;
+    unsigned mask[AX_NUM_ENCODERS];
+    for (unsigned k = 0; k < AX_NUM_ENCODERS; k++) {
+        mask[k] = 0;
+        for (int kind = 0; kind < FAULT_DETECTABLE; kind++) {
+            if (kind != FAULT_STUCK && (*now_inj)[kind][k] != s->mask_prev[kind][k]) {
+                mask[k] |= 1u << kind;
+            }
+        }
+    }
+    memcpy(s->mask_prev, *now_inj, sizeof s->mask_prev);
     if (!st->config_acked || (!s->opt.realtime && st->samples >= s->opt.samples)) {
         return;
+    }
+    s->link_taken = true;
+    for (int lk = 0; lk < LINK_KINDS; lk++) {
+        if (s->link_hit & (1u << lk)) {
+            st->link_sample_frames[lk]++;
+        }
     }
     if (st->samples == 0) {
         st->first_seq = smp->seq;
@@ -452,7 +520,14 @@ static void on_sample(const struct ax_sample *smp)
         const bool matched = cap != NULL && (saturated || err <= tol);
         truth[k] = matched ? cap->truth : motion_counts(&s->motion, k, claimed_ns);
         if (status != AX_ST_OK) {
+            const struct encsim_capture *last = encsim_latest_capture_before(&s->bus[g_slot_bus[k]], k, s->now_ns);
+            if (last != NULL && last->frozen) {
+                mask[k] |= 1u << FAULT_STUCK;
+            }
             continue;
+        }
+        if (matched && cap->frozen) {
+            mask[k] |= 1u << FAULT_STUCK;
         }
         st->ok_readings++;
         if (!matched) {
@@ -468,7 +543,7 @@ static void on_sample(const struct ax_sample *smp)
             st->ok_corrupted++;
         }
         if (circ_diff((uint16_t)(smp->angle[k] >> 4), cap->truth) > 1u) {
-            if (cap->fault == FAULT_STUCK) {
+            if (cap->frozen) {
                 st->ok_stuck++;
             } else {
                 st->ok_mismatch++;
@@ -480,7 +555,10 @@ static void on_sample(const struct ax_sample *smp)
         for (unsigned k = 0; k < AX_NUM_ENCODERS; k++) {
             fprintf(s->truth, ",%d", truth[k]);
         }
-        fputc('\n', s->truth);
+        for (unsigned k = 0; k < AX_NUM_ENCODERS; k++) {
+            fprintf(s->truth, ",%u", mask[k]);
+        }
+        fprintf(s->truth, ",%u\n", s->link_hit);
     }
     if (!s->opt.realtime && st->samples >= s->opt.samples) {
         s->capturing = false; /* the capture ends with the last counted sample */
@@ -646,7 +724,10 @@ bool sim_setup(const struct sim_options *o, char *err, size_t err_len)
         for (unsigned k = 0; k < AX_NUM_ENCODERS; k++) {
             fprintf(s->truth, ",truth%u", k);
         }
-        fputc('\n', s->truth);
+        for (unsigned k = 0; k < AX_NUM_ENCODERS; k++) {
+            fprintf(s->truth, ",mask%u", k);
+        }
+        fputs(",link\n", s->truth);
     }
     s->capturing = true;
     device_init();
@@ -765,6 +846,18 @@ double sim_sweep_hz(void)
 
 /* ---------------------------------------------------------------- reports */
 
+static void json_link(FILE *out)
+{
+    const struct sim *s = &g_sim;
+    fprintf(out, "{\"stuck_s\": %.6f", (double)s->faults.stuck_ns * 1e-9);
+    for (int k = 0; k < LINK_KINDS; k++) {
+        fprintf(out, ", \"%s\": {\"rate\": %.6g, \"sample_frames\": %llu, \"%s\": %llu}", link_fault_name(k),
+                s->faults.link_rate[k], (unsigned long long)s->st.link_sample_frames[k],
+                k == LINK_DROP ? "bytes" : "bits", (unsigned long long)s->faults.link_events[k]);
+    }
+    fprintf(out, ", \"other_frames\": %llu}", (unsigned long long)s->st.link_other_frames);
+}
+
 static void json_counts(FILE *out, const fault_counts c)
 {
     fputc('{', out);
@@ -811,6 +904,8 @@ void sim_write_json(FILE *out)
     }
     fputs("],\n \"injected\": ", out);
     json_counts(out, s->faults.injected);
+    fputs(",\n \"link\": ", out);
+    json_link(out);
     fputs(",\n \"detected\": {", out);
     for (unsigned k = 0; k < AX_ST_COUNT; k++) {
         const char *name = ax_status_name((uint8_t)k);
@@ -843,6 +938,8 @@ bool sim_write_report(const char *path)
     }
     fprintf(f, "{\"samples\": %llu, \"injected\": ", (unsigned long long)s->st.samples_total);
     json_counts(f, s->faults.injected);
+    fputs(",\n \"link\": ", f);
+    json_link(f);
     fputs(",\n \"snapshots\": [", f);
     const uint64_t n = s->snap_n < SIM_SNAPSHOTS ? s->snap_n : SIM_SNAPSHOTS;
     for (uint64_t i = 0; i < n; i++) {

@@ -99,6 +99,8 @@ struct sim_stats {
     uint64_t can_frames;
     uint64_t can_refused;
     uint64_t host_tx_dropped_bytes; /* realtime: never >0, the core checks the space */
+    uint64_t link_sample_frames[LINK_KINDS]; /* counted SAMPLE frames a link fault hit, per kind */
+    uint64_t link_other_frames;              /* other frames (and uncounted samples) hit */
     uint32_t watchdog_kicks;
     uint64_t max_kick_gap_ns;
 };
@@ -142,6 +144,9 @@ struct sim {
     bool capturing;
     uint64_t last_kick_ns;
     int led; /* last enum board_led_pattern set by the core, -1 before any */
+    fault_counts mask_prev;  /* settled injections at the previous sample (truth masks) */
+    unsigned link_hit;       /* link faults (1 << enum link_fault) on the frame being written */
+    bool link_taken;         /* that frame was a SAMPLE: on_sample() took its hits */
     struct sim_snapshot snap[SIM_SNAPSHOTS];
     uint64_t snap_n;
     struct sim_stats st;

@@ -1,7 +1,7 @@
 /* Fault injection through the real core: every injected fault is detected, exactly, on the
  * slot it hit, with the status a user relies on; no corrupted reading is ever marked OK.
  * A stuck encoder (frozen value, valid frames) is not detectable by the firmware: its
- * readings stay OK and only the truth comparison shows them. */
+ * readings stay OK and only the truth comparison shows them (the host flags it, stuck.py). */
 #include "simtest.h"
 
 static struct sim_options opts(const char *spec, uint64_t samples, uint64_t seed)
@@ -63,9 +63,10 @@ static void one_kind(const char *spec, int kind, int status)
     }
 }
 
-static void stuck(void)
+/* stuck_s=0: a one-request freeze (the reply repeats the previous value). */
+static void stuck_once(void)
 {
-    struct sim_options o = opts("stuck=0.3", 1500, 12);
+    struct sim_options o = opts("stuck=0.3,stuck_s=0", 1500, 12);
     if (!run_virtual(&o)) {
         t_failures++;
         return;
@@ -76,9 +77,73 @@ static void stuck(void)
         total += injected(FAULT_STUCK, s);
     }
     T_CHECK(total > 0);
-    /* Frozen readings differ from the moving script, and only stuck ones do. */
+    /* Frozen readings differ from the moving script, and only stuck ones do; one per episode at most. */
     T_CHECK(g_sim.st.ok_stuck > 0);
     T_CHECK(g_sim.st.ok_stuck <= total);
+    T_EQ(g_sim.st.ok_mismatch, 0);
+}
+
+/* A stuck episode: every reading slot 5 reports while its encoder is frozen carries the same
+ * value, in valid frames, for the whole episode; the other slots are untouched. */
+struct episode_check {
+    uint64_t frozen_ok, outside, wrong_value, other_slots;
+};
+
+static void episode_hook(void *ctx, const struct ax_frame *f)
+{
+    struct episode_check *c = ctx;
+    struct ax_sample smp;
+    if (f->type != AX_MSG_SAMPLE || !ax_sample_decode(f->payload, f->len, &smp) || !g_sim.st.config_acked) {
+        return;
+    }
+    for (unsigned k = 0; k < AX_NUM_ENCODERS; k++) {
+        const uint64_t claimed = g_sim.now_ns - (uint64_t)smp.age_us[k] * 1000u;
+        const struct encsim_capture *cap = encsim_find_capture(&g_sim.bus[k / 8u], k, claimed);
+        if (cap == NULL || !cap->frozen || smp.status[k] != AX_ST_OK) {
+            continue;
+        }
+        if (k != 5u) {
+            c->other_slots++;
+            continue;
+        }
+        c->frozen_ok++;
+        const struct faults *fl = &g_sim.faults;
+        if (cap->t_ns < fl->stuck_start[5] || cap->t_ns >= fl->stuck_until[5]) {
+            c->outside++; /* frozen outside the episode now running */
+        }
+        if ((smp.angle[5] >> 4) != (fl->stuck_value[5] & 0x0FFFu)) {
+            c->wrong_value++;
+        }
+    }
+}
+
+static void stuck_episode(void)
+{
+    struct sim_options o = opts("stuck@5=0.002,stuck_s=0.25", 3000, 17);
+    struct episode_check c = {0};
+    char err[256];
+    if (!sim_setup(&o, err, sizeof err)) {
+        fprintf(stderr, "sim_setup: %s\n", err);
+        t_failures++;
+        return;
+    }
+    g_sim.on_frame = episode_hook;
+    g_sim.on_frame_ctx = &c;
+    T_EQ(sim_run_virtual(err, sizeof err), 0);
+    g_sim.on_frame = NULL;
+    const uint64_t episodes = injected(FAULT_STUCK, 5);
+    for (unsigned s = 0; s < AX_NUM_ENCODERS; s++) {
+        T_EQ(not_ok(s), 0);
+    }
+    T_CHECK(episodes >= 2);
+    T_EQ(c.other_slots, 0);
+    T_EQ(c.outside, 0);
+    T_EQ(c.wrong_value, 0);
+    /* Each episode lasts 0.25 s of sweeps (the last may be cut by the run's end). */
+    const double per_episode = 0.25 * sim_bound_hz();
+    T_CHECK((double)c.frozen_ok >= 0.8 * per_episode * (double)(episodes - 1));
+    T_CHECK((double)c.frozen_ok <= 1.01 * per_episode * (double)episodes + 1.0);
+    T_CHECK(g_sim.st.ok_stuck > episodes); /* the script moves on: frozen readings go wrong */
     T_EQ(g_sim.st.ok_mismatch, 0);
 }
 
@@ -149,7 +214,8 @@ int main(void)
     one_kind("wrong_id=0.05", FAULT_WRONG_ID, AX_ST_WRONG_ID);
     one_kind("truncated=0.05", FAULT_TRUNCATED, AX_ST_TRUNCATED);
     one_kind("exception=0.05", FAULT_EXCEPTION, AX_ST_EXCEPTION);
-    stuck();
+    stuck_once();
+    stuck_episode();
     bit_errors("bit_error=0.001", 15);
     bit_errors("bit_error=0.01", 16); /* often several flips per frame */
     per_slot();

@@ -59,6 +59,43 @@ static int open_pty(char *path, size_t path_len, int *slave_fd, char *err, size_
     return m;
 }
 
+/* Points `link` at our pty. A restarted sim (after a kill that left a dangling link) replaces
+ * the old link in one rename, so a host retrying the path never sees it missing in between. */
+static int make_link(const char *link, const char *target, char *err, size_t err_len)
+{
+    struct stat st;
+    if (lstat(link, &st) == 0 && !S_ISLNK(st.st_mode)) {
+        snprintf(err, err_len, "--pty-link: '%s' exists and is not a symlink; remove it or pick another path", link);
+        return -1;
+    }
+    char tmp[4096];
+    if ((size_t)snprintf(tmp, sizeof tmp, "%s.%ld.tmp", link, (long)getpid()) >= sizeof tmp) {
+        snprintf(err, err_len, "--pty-link: path '%s' is too long; pick a shorter one", link);
+        return -1;
+    }
+    unlink(tmp);
+    if (symlink(target, tmp) != 0 || rename(tmp, link) != 0) {
+        snprintf(err, err_len, "--pty-link: cannot create '%s': %s", link, strerror(errno));
+        unlink(tmp);
+        return -1;
+    }
+    return 0;
+}
+
+/* Removes `link` only while it still points at our pty: a newer sim may own it by now. */
+static void remove_link(const char *link, const char *target)
+{
+    char cur[4096];
+    const ssize_t n = readlink(link, cur, sizeof cur - 1);
+    if (n < 0) {
+        return;
+    }
+    cur[n] = '\0';
+    if (strcmp(cur, target) == 0) {
+        unlink(link);
+    }
+}
+
 static void drain_tx(int fd, bool *blocked)
 {
     struct sim *s = &g_sim;
@@ -175,20 +212,10 @@ int sim_run_realtime(char *err, size_t err_len)
     if (fd < 0) {
         return 1;
     }
-    if (s->opt.pty_link != NULL) {
-        struct stat st;
-        if (lstat(s->opt.pty_link, &st) == 0) {
-            if (!S_ISLNK(st.st_mode)) {
-                snprintf(err, err_len, "--pty-link: '%s' exists and is not a symlink; remove it or pick another path",
-                         s->opt.pty_link);
-                return 2;
-            }
-            unlink(s->opt.pty_link);
-        }
-        if (symlink(path, s->opt.pty_link) != 0) {
-            snprintf(err, err_len, "--pty-link: cannot create '%s': %s", s->opt.pty_link, strerror(errno));
-            return 2;
-        }
+    if (s->opt.pty_link != NULL && make_link(s->opt.pty_link, path, err, err_len) != 0) {
+        close(fd);
+        close(slave);
+        return 2;
     }
     printf("PTY %s\n", path);
     fflush(stdout);
@@ -209,7 +236,7 @@ int sim_run_realtime(char *err, size_t err_len)
         }
     }
     if (s->opt.pty_link != NULL) {
-        unlink(s->opt.pty_link);
+        remove_link(s->opt.pty_link, path);
     }
     close(fd);
     close(slave);

@@ -2,6 +2,8 @@
 
 Status line on stderr (~5 Hz on a terminal), one JSON object per sample with --json, one summary
 object at exit with --summary-json. Ctrl-C ends cleanly with exit 0 and the summary.
+A device that was streaming and goes away (unplugged, reset, sim restarted) is reported on one line
+and reconnected when it is back (link.py); only a device that never answered is an error (exit 2).
 """
 
 from __future__ import annotations
@@ -45,12 +47,33 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--capture", metavar="FILE", help="save the raw byte stream (for --replay FILE)")
     p.add_argument("--replay-rate", type=float, metavar="BYTES_PER_S", help="pace a replay")
     p.add_argument("--connect-timeout", type=float, default=2.0, help=argparse.SUPPRESS)
+    add_stuck_argument(p)
     from .view import add_view_arguments  # light: rerun itself is imported when a view opens
 
     add_view_arguments(p)
     g = p.add_argument_group("simulator (used when no --port/--can/--replay is given)")
     for opt, _flag, typ, help_text in SIM_OPTIONS:
         g.add_argument(opt, type=typ, default=None, help=help_text)
+
+
+def add_stuck_argument(p: argparse.ArgumentParser) -> None:
+    """--stuck-after-s, where this StreamReader detects stuck encoders (stream.py's option)."""
+    from .link import reader_accepts
+
+    if reader_accepts("stuck_after_s"):
+        p.add_argument(
+            "--stuck-after-s",
+            type=float,
+            default=None,
+            metavar="S",
+            help="flag an encoder whose value has not changed for S s while others move",
+        )
+
+
+def reader_kwargs(args: argparse.Namespace) -> dict[str, Any]:
+    """StreamReader options from the command line (only those given)."""
+    v = getattr(args, "stuck_after_s", None)
+    return {} if v is None else {"stuck_after_s": v}
 
 
 def _sim_args(args: argparse.Namespace) -> list[str]:
@@ -132,16 +155,23 @@ def _status_line(reader: Any, elapsed: float) -> str:
     left = " ".join(cells[:8]) if cells else ""
     right = " ".join(cells[8:]) if cells else ""
     bad = f"{len(faulty)} {','.join(faulty)}" if faulty else "0"
-    stall = " STALLED" if reader.stalled else ""
+    if getattr(reader, "lost", False):
+        stall = " LINK LOST"
+    else:
+        stall = " STALLED" if reader.stalled else ""
+    stuck = getattr(reader, "stuck", None)  # stream.py's stuck-encoder flags, where it has them
+    names = [] if stuck is None else [f"{'L' if i < 8 else 'R'}{i % 8 + 1}" for i, x in enumerate(stuck) if x]
+    stuck_txt = f"  stuck {','.join(names)}" if names else ""
     return (
         f"{elapsed:6.1f}s {reader.rate_hz:7.1f} Hz  drop {reader.dropped}  crc {reader.crc_errors}  "
-        f"faulty {bad}{stall} | L {left} | R {right}"
+        f"faulty {bad}{stuck_txt}{stall} | L {left} | R {right}"
     )
 
 
 def run(args: argparse.Namespace) -> int:
     from . import protocol as P
-    from .stream import NoDeviceError, StreamReader
+    from .link import Link
+    from .stream import NoDeviceError
     from .transport import Transport, TransportError
 
     if args.capture and args.can:
@@ -179,7 +209,7 @@ def run(args: argparse.Namespace) -> int:
 
     tty = sys.stderr.isatty()
     out = sys.stdout
-    reader: StreamReader | None = None
+    reader: Link | None = None
     view = None
     failure: str | None = None
     old_term = signal.getsignal(signal.SIGTERM)
@@ -190,19 +220,13 @@ def run(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, _term)
     t_start = time.monotonic()
     try:
+        # a replay ends at its end; every live source reconnects after a loss
+        link = Link(transport, capture=capture, reader_kwargs=reader_kwargs(args), reconnect=not args.replay)
         try:
-            transport.open()
-        except TransportError as exc:
+            link.open(timeout=args.connect_timeout)
+        except (NoDeviceError, TransportError) as exc:
             raise CliError(str(exc)) from None
-        reader = StreamReader(transport, capture=capture)
-        try:
-            reader.connect(timeout=args.connect_timeout)
-        except NoDeviceError as exc:
-            raise CliError(str(exc)) from None
-        except TransportError as exc:
-            if reader.frames == 0:
-                raise CliError(str(exc)) from None
-            failure = str(exc)  # it spoke, then went away: report what was received
+        reader = link
         if reader.info is not None:
             print(reader.info.describe(), file=sys.stderr)
         elif transport.writable:
@@ -257,7 +281,9 @@ def run(args: argparse.Namespace) -> int:
         summary = reader.summary()
         summary["seconds"] = round(elapsed, 3)
         if isinstance(transport, _sim_transport_class()):
-            summary.update(sim_injected_at(transport.report, reader.last_seq) or {"sim_injected": None})
+            # the sim's report numbers the samples of its own (the last) connection
+            injected = sim_injected_at(transport.report, reader.reader.last_seq)
+            summary.update(injected or {"sim_injected": None})
         if failure:
             summary["error"] = failure
         out.write(json.dumps(_clean(summary)) + "\n")

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -28,6 +29,7 @@ from airexo_host.safety import Command, Hold, SafetyFilter
 if TYPE_CHECKING:
     from airexo_host.backends import Backend
 
+PERIODS_KEEP = 60_000  # 2 min at 500 Hz
 FAULT_STATUSES = frozenset(range(2, 9))  # TIMEOUT..TRUNCATED and DISABLED (airexo_proto.h)
 
 
@@ -51,7 +53,8 @@ class TeleopConfig:
 class TeleopStats:
     cycles: int = 0
     samples: int = 0
-    periods: list[float] = field(default_factory=list)  # s between cycle starts
+    # s between cycle starts, the most recent ones: a list would grow by 500 floats a second
+    periods: deque[float] = field(default_factory=lambda: deque(maxlen=PERIODS_KEEP))
     overruns: int = 0
     held: dict[str, int] = field(default_factory=dict)
     collisions: int = 0

@@ -31,8 +31,12 @@ def add_source_arguments(p: argparse.ArgumentParser) -> None:
         g.add_argument(opt, type=typ, default=None, help=help_text)
 
 
-def open_source(args: argparse.Namespace) -> tuple[Any, Any]:
-    """(transport, StreamReader), connected; CliError with the transport's reason otherwise."""
+def open_source(args: argparse.Namespace, reconnect: bool = False) -> tuple[Any, Any]:
+    """(transport, reader), connected; CliError with the transport's reason otherwise.
+
+    ``reconnect``: the reader is a link.Link whose poll() never raises when a live device goes away
+    (it reports the loss and reconnects when the device is back); a replay still ends at its end."""
+    from airexo_host.link import Link
     from airexo_host.stream import NoDeviceError, StreamReader
     from airexo_host.stream_cmd import SIM_OPTIONS
     from airexo_host.transport import TransportError
@@ -54,10 +58,15 @@ def open_source(args: argparse.Namespace) -> tuple[Any, Any]:
             if v is not None:
                 sim_args += [flag, str(v)]
         transport = SimTransport(sim_args)
+    reader: Any
     try:
-        transport.open()
-        reader = StreamReader(transport)
-        reader.connect()
+        if reconnect:
+            reader = Link(transport, reconnect=not args.replay)
+            reader.open()
+        else:
+            transport.open()
+            reader = StreamReader(transport)
+            reader.connect()
     except (TransportError, NoDeviceError) as exc:
         transport.close()
         raise CliError(str(exc)) from None
@@ -178,7 +187,8 @@ def run(args: argparse.Namespace) -> int:
             raise CliError(
                 "--robot flexiv needs --flexiv-sn SERIAL (e.g. Rizon4-123456), one per arm or one system"
             )
-    transport, reader = open_source(args)
+    # the robot holds through a link loss (the watchdog sees no fresh readings) and ramps in after it
+    transport, reader = open_source(args, reconnect=True)
     backend: Any = None
     view = None
     stop = threading.Event()
@@ -246,6 +256,11 @@ def run(args: argparse.Namespace) -> int:
         "clamped_cycles": stats.clamped,
         "ramp_cycles": stats.ramp_cycles,
         "safety": tele.safety.counters.__dict__,
+        "link": {
+            "losses": reader.losses,
+            "reconnects": reader.reconnects,
+            "gap_s_max": round(reader.gap_s_max, 3),
+        },
     }
     print(
         f"teleop: {stats.cycles} cycles, {stats.samples} samples, jitter p99 {summary['jitter_ms_p99']} ms, "

@@ -1,0 +1,483 @@
+/*
+ * libFuzzer target: bytes from the host into the device, through device.c's receive path
+ * (staging, 0x00 framing, overlong drop, COBS, CRC-32, version, type/length, command
+ * handling, config validation and apply), on a board stub whose encoders never answer.
+ *
+ * Input: byte 0 flags (bit 0: the host link is mostly full, so replies queue and may drop;
+ * bits 1..3: read-size seed; bit 4: clock starts just before its 2^32 wrap), then records
+ * [len][kind][len bytes] that make the byte stream:
+ *   kind % 4 == 0  the bytes as they are (anything at all on the wire)
+ *   kind % 4 == 1  the bytes are a body: CRC-32 appended, COBS, 0x00
+ *   kind % 4 == 2  as 1, then one bit of the body or CRC flipped (a frame with a bad CRC)
+ *   kind % 4 == 3  as 1 with version 1 put in front (the bytes start at the type)
+ * Records 1..3 let the fuzzer reach the command handling behind the CRC.
+ *
+ * A reference model, written from docs/protocol.md, decides for every frame whether it is
+ * trusted and which reply it earns; the device's output must be those replies, in order
+ * (a subsequence when the link is full: the reply queue may drop), each a well-formed frame,
+ * and the configuration in force must be the model's, always a valid one.
+ */
+#include <string.h>
+
+#include "board.h"
+#include "device.h"
+#include "fuzz_common.h"
+#include "protocol.h"
+
+#define MAX_STREAM 4096u
+#define MAX_OUT (1u << 18)
+#define MAX_REPLIES 2048u
+#define STEP_US 50u /* per poll; whole runs stay under 1 s, so no periodic HEALTH */
+#define BAD_BUS 3u  /* the stub board has no fourth bus: exercises AX_ERR_BUS */
+
+/* ---- board stub ---- */
+static struct stub {
+    uint32_t now;
+    uint8_t in[MAX_STREAM];
+    size_t in_len, in_pos;
+    uint32_t read_seed;
+    bool read_dry;     /* the last board_host_read found nothing left */
+    bool tight;        /* host link mostly full */
+    size_t space;      /* what board_host_tx_space reports this poll */
+    size_t out_len;
+    uint8_t out[MAX_OUT]; /* last: the reset per input stops before it */
+} sb;
+
+uint32_t board_micros(void)
+{
+    return sb.now;
+}
+bool board_bus_open(uint8_t bus, uint32_t baud)
+{
+    (void)baud;
+    return bus < BAD_BUS;
+}
+void board_bus_set_driver(uint8_t bus, bool enable)
+{
+    FZ_CHECK(bus < BAD_BUS);
+    (void)enable;
+}
+size_t board_bus_write(uint8_t bus, const uint8_t *data, size_t len)
+{
+    FZ_CHECK(bus < BAD_BUS);
+    (void)data;
+    return len;
+}
+bool board_bus_tx_done(uint8_t bus)
+{
+    (void)bus;
+    return true;
+}
+size_t board_bus_read(uint8_t bus, uint8_t *buf, size_t max)
+{
+    (void)bus;
+    (void)buf;
+    (void)max;
+    return 0; /* silent encoders: every read times out */
+}
+void board_bus_flush_rx(uint8_t bus)
+{
+    (void)bus;
+}
+size_t board_host_tx_space(void)
+{
+    return sb.space;
+}
+size_t board_host_write(const uint8_t *data, size_t len)
+{
+    FZ_CHECK(len <= sb.space);       /* never more than the room it was told */
+    FZ_CHECK(len <= AX_MAX_WIRE + 1); /* one frame (plus a leading 0x00) per write */
+    FZ_CHECK(sb.out_len + len <= MAX_OUT);
+    memcpy(sb.out + sb.out_len, data, len);
+    sb.out_len += len;
+    sb.space -= len;
+    return len;
+}
+size_t board_host_read(uint8_t *buf, size_t max)
+{
+    sb.read_seed = sb.read_seed * 1103515245u + 12345u;
+    size_t n = 1u + (sb.read_seed >> 16) % 80u; /* sometimes more than the device asks for */
+    n = n > max ? max : n;
+    n = n > sb.in_len - sb.in_pos ? sb.in_len - sb.in_pos : n;
+    sb.read_dry = n == 0;
+    memcpy(buf, sb.in + sb.in_pos, n);
+    sb.in_pos += n;
+    return n;
+}
+bool board_can_send(uint16_t id, const uint8_t *data, uint8_t len)
+{
+    (void)data;
+    FZ_CHECK(id >= AX_CAN_ID_BASE && id < AX_CAN_ID_BASE + AX_CAN_FRAMES_PER_SAMPLE && len == 8);
+    return true;
+}
+void board_led(enum board_led_pattern pattern)
+{
+    (void)pattern;
+}
+void board_watchdog_kick(void) {}
+const char *board_name(void)
+{
+    return "fuzz";
+}
+
+/* ---- building the stream ---- */
+static void put(const uint8_t *p, size_t n)
+{
+    if (n > MAX_STREAM - sb.in_len) {
+        n = MAX_STREAM - sb.in_len;
+    }
+    memcpy(sb.in + sb.in_len, p, n);
+    sb.in_len += n;
+}
+
+static void put_frame(const uint8_t *body_in, size_t n, bool add_version, int flip_bit)
+{
+    uint8_t body[300];
+    size_t len = 0;
+    if (add_version) {
+        body[len++] = AX_PROTO_VERSION;
+    }
+    memcpy(body + len, body_in, n);
+    len += n;
+    uint32_t c = fz_crc32(body, len);
+    for (int i = 0; i < 4; i++) {
+        body[len++] = (uint8_t)(c >> (8 * i));
+    }
+    if (flip_bit >= 0) {
+        body[(size_t)flip_bit / 8u % len] ^= (uint8_t)(1u << (flip_bit % 8));
+    }
+    uint8_t wire[310];
+    size_t w = ax_cobs_encode(body, len, wire); /* encoding side only: decoding is under test */
+    wire[w++] = 0;
+    put(wire, w);
+}
+
+static void build_stream(const uint8_t *d, size_t n)
+{
+    size_t i = 0;
+    while (i + 2 <= n && sb.in_len < MAX_STREAM) {
+        size_t len = d[i];
+        uint8_t kind = d[i + 1];
+        i += 2;
+        len = len > n - i ? n - i : len;
+        switch (kind % 4u) {
+        case 0: put(d + i, len); break;
+        case 1: put_frame(d + i, len, false, -1); break;
+        case 2: put_frame(d + i, len, false, kind / 4); break;
+        default: put_frame(d + i, len, true, -1); break;
+        }
+        i += len;
+    }
+}
+
+/* ---- the model ---- */
+enum { R_ACK, R_ERROR, R_PONG, R_INFO, R_HEALTH };
+
+struct reply {
+    uint8_t kind;
+    uint8_t a, b;   /* ACK: command; ERROR: code, detail */
+    uint16_t arg;   /* ERROR arg */
+    uint32_t token; /* PONG */
+    uint32_t bad;   /* HEALTH: host_rx_bad when it was asked */
+    bool streaming; /* INFO */
+    uint8_t cfg[AX_CFG_MAX_LEN];
+    size_t cfg_len; /* INFO: the configuration in force when it was asked */
+};
+
+static struct model {
+    struct reply r[MAX_REPLIES];
+    size_t n;
+    struct ax_config cfg;
+    bool streaming;
+    uint32_t bad;
+} m;
+
+static struct reply *expect(uint8_t kind)
+{
+    FZ_CHECK(m.n < MAX_REPLIES);
+    struct reply *r = &m.r[m.n++];
+    memset(r, 0, sizeof *r);
+    r->kind = kind;
+    return r;
+}
+
+/* Payload lengths from docs/protocol.md section 2 (host->device types; the rest are refused). */
+static bool cmd_len_ok(uint8_t t, size_t n, bool *known)
+{
+    *known = true;
+    switch (t) {
+    case AX_CMD_START:
+    case AX_CMD_STOP:
+    case AX_CMD_GET_INFO:
+    case AX_CMD_GET_HEALTH: return n == 0;
+    case AX_CMD_SET_RATE: return n == 2;
+    case AX_CMD_SET_CONFIG: return n >= 5 && n <= 85;
+    case AX_CMD_PING: return n == 4;
+    case AX_MSG_SAMPLE: return n == 88;
+    case AX_MSG_DEVICE_INFO: return n >= 38 && n <= 118;
+    case AX_MSG_HEALTH: return n == 152;
+    case AX_MSG_ERROR: return n >= 4 && n <= 68;
+    case AX_MSG_PONG: return n == 12;
+    case AX_MSG_ACK: return n == 1;
+    default: *known = false; return false;
+    }
+}
+
+/* The acceptance rules of docs/protocol.md 2.3, written out on their own: an accepted
+ * config must pass them all, whatever ax_config_validate says. */
+static bool spec_config_ok(const struct ax_config *c)
+{
+    if (c->n_buses < 1 || c->n_buses > 4 || c->n_encoders > 16 || c->rate_hz > 2000) {
+        return false;
+    }
+    for (unsigned i = 0; i < c->n_buses; i++) {
+        uint32_t baud = c->bus[i].baud;
+        if (baud == 0 || baud > 10000000u || c->bus[i].timeout_us == 0) {
+            return false;
+        }
+        if ((uint64_t)c->bus[i].silence_us * baud < 35000000ull) { /* < ceil(35e6 / baud) */
+            return false;
+        }
+    }
+    for (unsigned i = 0; i < c->n_encoders; i++) {
+        const struct ax_enc_cfg *e = &c->enc[i];
+        if (e->bus >= c->n_buses || e->id < 1 || e->id > 247 || e->profile > 1) {
+            return false;
+        }
+        for (unsigned j = 0; j < i; j++) {
+            if (c->enc[j].bus == e->bus && c->enc[j].id == e->id) {
+                return false;
+            }
+        }
+    }
+    return true;
+}
+
+static void model_frame(const uint8_t *wire, size_t n)
+{
+    uint8_t body[AX_MAX_WIRE];
+    long bl = fz_cobs_decode(wire, n, body, sizeof body);
+    if (n > AX_MAX_WIRE - 1u || bl < 6 || bl > (long)AX_MAX_BODY ||
+        fz_crc32(body, (size_t)bl - 4) != fz_le32(body + bl - 4) || body[0] != AX_PROTO_VERSION) {
+        m.bad++; /* nothing in it can be trusted: no reply */
+        return;
+    }
+    uint8_t t = body[1];
+    const uint8_t *p = body + 2;
+    size_t plen = (size_t)bl - 6;
+    bool known;
+    if (!cmd_len_ok(t, plen, &known) || t < 0x80u) {
+        m.bad++;
+        struct reply *r = expect(R_ERROR);
+        r->a = AX_ERR_BAD_COMMAND;
+        r->b = t;
+        return;
+    }
+    switch (t) {
+    case AX_CMD_START:
+    case AX_CMD_STOP:
+        m.streaming = t == AX_CMD_START;
+        expect(R_ACK)->a = t;
+        break;
+    case AX_CMD_SET_RATE: {
+        uint16_t rate = (uint16_t)(p[0] | p[1] << 8);
+        if (rate > 2000) {
+            struct reply *r = expect(R_ERROR);
+            r->a = AX_ERR_RATE;
+            r->arg = rate;
+        } else {
+            m.cfg.rate_hz = rate;
+            expect(R_ACK)->a = t;
+        }
+        break;
+    }
+    case AX_CMD_SET_CONFIG: {
+        struct ax_config c;
+        struct ax_cfg_error e;
+        if (!ax_config_parse(p, plen, &c, &e)) {
+            struct reply *r = expect(R_ERROR);
+            r->a = AX_ERR_CONFIG;
+            r->b = e.field;
+            r->arg = e.index;
+            FZ_CHECK(strlen(e.text) <= AX_ERROR_TEXT_MAX);
+            break;
+        }
+        FZ_CHECK(spec_config_ok(&c));
+        uint8_t back[AX_CFG_MAX_LEN];
+        FZ_CHECK(ax_config_encode(&c, back) == plen && memcmp(back, p, plen) == 0);
+        if (c.n_buses > BAD_BUS) {
+            struct reply *r = expect(R_ERROR);
+            r->a = AX_ERR_BUS;
+            r->b = BAD_BUS;
+            r->arg = BAD_BUS;
+        } else {
+            m.cfg = c;
+            expect(R_ACK)->a = t;
+        }
+        break;
+    }
+    case AX_CMD_PING: expect(R_PONG)->token = fz_le32(p); break;
+    case AX_CMD_GET_INFO: {
+        struct reply *r = expect(R_INFO);
+        r->streaming = m.streaming;
+        r->cfg_len = ax_config_encode(&m.cfg, r->cfg);
+        break;
+    }
+    default: expect(R_HEALTH)->bad = m.bad; break;
+    }
+}
+
+/* Splits the stream as docs/protocol.md says the device does: from power-up, on 0x00,
+ * more than AX_MAX_WIRE - 1 bytes without one is dropped whole. */
+static void model_stream(void)
+{
+    size_t start = 0;
+    for (size_t i = 0; i < sb.in_len; i++) {
+        if (sb.in[i] != 0) {
+            continue;
+        }
+        size_t n = i - start;
+        if (n > AX_MAX_WIRE) {
+            m.bad++;
+        } else if (n > 0) {
+            model_frame(sb.in + start, n);
+        }
+        start = i + 1;
+    }
+}
+
+/* ---- the device's output ---- */
+static bool matches(const struct reply *r, const struct ax_frame *f, uint32_t t_end)
+{
+    switch (f->type) {
+    case AX_MSG_ACK: return r->kind == R_ACK && f->payload[0] == r->a;
+    case AX_MSG_ERROR: {
+        struct ax_error e;
+        FZ_CHECK(ax_error_decode(f->payload, f->len, &e));
+        FZ_CHECK(e.text_len > 0 && memchr(e.text, '\n', e.text_len) == NULL);
+        return r->kind == R_ERROR && e.code == r->a && (r->a == AX_ERR_RATE || e.detail == r->b) &&
+               e.arg == r->arg;
+    }
+    case AX_MSG_PONG: {
+        struct ax_pong pg;
+        FZ_CHECK(ax_pong_decode(f->payload, f->len, &pg));
+        FZ_CHECK((int32_t)(pg.t_tx_us - pg.t_rx_us) >= 0 && (int32_t)(t_end - pg.t_tx_us) >= 0);
+        return r->kind == R_PONG && pg.token == r->token;
+    }
+    case AX_MSG_DEVICE_INFO: {
+        struct ax_device_info d;
+        FZ_CHECK(ax_info_decode(f->payload, f->len, &d));
+        uint8_t c[AX_CFG_MAX_LEN];
+        size_t cl = ax_config_encode(&d.config, c);
+        return r->kind == R_INFO && d.flags == (r->streaming ? AX_INFO_FLAG_STREAMING : 0u) &&
+               cl == r->cfg_len && memcmp(c, r->cfg, cl) == 0;
+    }
+    case AX_MSG_HEALTH: {
+        struct ax_health h;
+        FZ_CHECK(ax_health_decode(f->payload, f->len, &h));
+        return r->kind == R_HEALTH && h.host_rx_bad == r->bad;
+    }
+    default: FZ_CHECK(0); return false;
+    }
+}
+
+static void check_output(uint32_t t_end)
+{
+    size_t start = 0;
+    size_t next = 0;     /* next expected reply */
+    size_t frames = 0;
+    size_t got = 0;
+    for (size_t i = 0; i < sb.out_len; i++) {
+        if (sb.out[i] != 0) {
+            continue;
+        }
+        size_t n = i - start;
+        const uint8_t *w = sb.out + start;
+        start = i + 1;
+        if (n == 0) {
+            continue; /* the lead 0x00 after a quiet link */
+        }
+        /* well formed by the firmware's decoder and by the reference one */
+        uint8_t buf[AX_MAX_BODY];
+        struct ax_frame f;
+        FZ_CHECK(n <= AX_MAX_WIRE - 1u);
+        FZ_CHECK(ax_wire_decode(w, n, buf, &f) == AX_FRAME_OK);
+        uint8_t ref[AX_MAX_WIRE];
+        long bl = fz_cobs_decode(w, n, ref, sizeof ref);
+        FZ_CHECK(bl == (long)(f.len + 6) && fz_crc32(ref, (size_t)bl - 4) == fz_le32(ref + bl - 4));
+        FZ_CHECK(f.type < 0x80u);
+        bool known;
+        FZ_CHECK(cmd_len_ok(f.type, f.len, &known) && known);
+        if (frames++ == 0) {
+            FZ_CHECK(f.type == AX_MSG_DEVICE_INFO); /* the power-up announcement */
+            continue;
+        }
+        if (f.type == AX_MSG_SAMPLE) {
+            continue;
+        }
+        got++;
+        if (sb.tight) {
+            /* replies keep their order; the 4-entry queue may have dropped some */
+            while (next < m.n && !matches(&m.r[next], &f, t_end)) {
+                next++;
+            }
+            FZ_CHECK(next < m.n);
+            next++;
+        } else {
+            FZ_CHECK(next < m.n && matches(&m.r[next], &f, t_end));
+            next++;
+        }
+    }
+    FZ_CHECK(start == sb.out_len); /* never a partial frame */
+    if (!sb.tight) {
+        FZ_CHECK(got == m.n);
+    }
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    if (size < 1) {
+        return 0;
+    }
+    memset(&sb, 0, offsetof(struct stub, out)); /* out is only read up to out_len */
+    memset(&m.n, 0, sizeof m - offsetof(struct model, n)); /* r is only read up to n */
+    uint8_t flags = data[0];
+    sb.tight = flags & 1u;
+    sb.read_seed = (flags >> 1) & 7u;
+    sb.now = (flags & 0x10u) ? 0xFFFFF000u : 1000u;
+    build_stream(data + 1, size - 1);
+    sb.space = 4096;
+    device_init();
+    m.cfg = *device_config();
+    m.streaming = true;
+    model_stream();
+
+    uint32_t t0 = sb.now;
+    unsigned polls = 0;
+    unsigned flushes = 0; /* polls with room on the link since the device asked for bytes in vain */
+    while (flushes < 2u) {
+        /* tight: room for a frame on one poll in 16, else a few bytes that fit nothing */
+        bool room = !sb.tight || polls % 16u == 15u;
+        sb.space = room ? 4096u : polls % 7u;
+        device_poll();
+        if (polls % 16u == 15u) {
+            /* not every poll: that would cost most of the run, and the model checks every
+             * config the device accepts and the final one anyway */
+            const struct ax_config *c = device_config();
+            struct ax_cfg_error e;
+            FZ_CHECK(ax_config_validate(c, &e) && spec_config_ok(c));
+        }
+        sb.now += STEP_US;
+        polls++;
+        /* the device reads again only once its staged bytes are all handled */
+        flushes += sb.read_dry && room;
+        FZ_CHECK(polls < 3u * MAX_STREAM + 200u);
+    }
+    FZ_CHECK(sb.now - t0 < 1000000u); /* else a periodic HEALTH would be in the output */
+    check_output(sb.now);
+    uint8_t a[AX_CFG_MAX_LEN];
+    uint8_t b[AX_CFG_MAX_LEN];
+    size_t la = ax_config_encode(device_config(), a);
+    FZ_CHECK(la == ax_config_encode(&m.cfg, b) && memcmp(a, b, la) == 0);
+    return 0;
+}

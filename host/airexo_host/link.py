@@ -82,7 +82,7 @@ class Link:
         loss_periods: float = 3.0,
         retry_s: float = 0.1,
         log: Callable[[str], None] | None = None,
-        clock: Callable[[], float] = time.monotonic,
+        timer: Callable[[], float] = time.monotonic,
         reconnect: bool = True,
     ) -> None:
         self.t = transport
@@ -92,7 +92,7 @@ class Link:
         self.loss_periods = loss_periods
         self.retry_s = retry_s
         self.log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
-        self.clock = clock
+        self._now = timer  # not `clock`: that is the reader's ClockMap, which consumers read
         self.reconnect = reconnect
         self.state = self.CLOSED
         self.reader = self._new_reader()
@@ -109,7 +109,7 @@ class Link:
         self._seq_off: int | None = 0
         self._first_seq: int | None = None
         self._last_seq: int | None = None
-        self._last_sample = clock()
+        self._last_sample = timer()
         self._next_try = 0.0
         self._next_send = 0.0
         self._next_trim = 0.0
@@ -143,13 +143,13 @@ class Link:
             self._lose(str(exc), close=True)  # it spoke, then went away: a loss like any other
             return
         self.connections = 1
-        self._last_sample = self.clock()
+        self._last_sample = self._now()
 
     # ---- reading -------------------------------------------------------------------------------
     def poll(self, timeout: float = 0.05) -> list[P.Sample]:
         """New samples (seq continued across connections); [] while the device is away. Raises
         TransportError only with ``reconnect=False``."""
-        now = self.clock()
+        now = self._now()
         if now >= self._next_trim:
             self._trim()
             self._next_trim = now + 1.0
@@ -170,7 +170,7 @@ class Link:
                 raise
             self._lose(str(exc), close=True)
             return []
-        now = self.clock()
+        now = self._now()
         if samples:
             self._last_sample = now
             return self._number(samples)
@@ -206,7 +206,7 @@ class Link:
         if r.frames == 0:
             return []
         # The device answers: this reader is the new connection, with its own clock sync.
-        now = self.clock()
+        now = self._now()
         gap = self.gaps[-1]
         gap.t_back = now
         dt = gap.duration_s(now)
@@ -233,10 +233,10 @@ class Link:
     def _close(self) -> None:
         self.t.close()
         self.state = self.CLOSED
-        self._next_try = self.clock() + self.retry_s
+        self._next_try = self._now() + self.retry_s
 
     def _lose(self, reason: str, close: bool) -> None:
-        now = self.clock()
+        now = self._now()
         self.losses += 1
         self.gaps.append(Gap(now, reason))
         self._fold(self.reader)
@@ -277,7 +277,7 @@ class Link:
         r = self.reader
         for name, keep in (("latency_s", LATENCY_KEEP), ("errors", MESSAGES_KEEP), ("acks", MESSAGES_KEEP)):
             lst = getattr(r, name, None)
-            if isinstance(lst, list) and len(lst) > 2 * keep:
+            if isinstance(lst, list) and len(lst) > keep + keep // 10:
                 del lst[:-keep]
 
     # ---- what consumers read (the current connection's reader for everything else) --------------
@@ -320,7 +320,7 @@ class Link:
     def summary(self) -> dict[str, object]:
         r = self.reader
         out = r.summary()
-        now = self.clock()
+        now = self._now()
         counts = self._status_base + r.status_counts
         rejects = self._rejects_base + Counter(r.decoder.rejects)
         out.update(

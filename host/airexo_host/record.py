@@ -205,6 +205,9 @@ class Recorder:
         self._ep_dropped0 = 0
         self._cam_dropped0: dict[str, int] = {}
         self._pending: list[Any] = []  # samples since the last teleop cycle
+        # a reconnecting source (link.Link): a new connection has a new MCU clock
+        self._connection = getattr(reader, "connections", 0)
+        self._was_lost = False
 
     @property
     def recording(self) -> bool:
@@ -258,7 +261,17 @@ class Recorder:
                 for c in self.cameras
             },
             "device": None if self.reader.info is None else self.reader.info.describe(),
+            **self._gaps_extra(),
         }
+
+    def _gaps_extra(self) -> dict[str, Any]:
+        """Link losses during the episode (host time.monotonic(), as the samples' t_host)."""
+        gaps = getattr(self.reader, "gaps", None)
+        if gaps is None:
+            return {}
+        now = time.monotonic()
+        ep = [g.as_dict(now) for g in gaps if g.t_back is None or g.t_back >= self.t_episode]
+        return {"link_gaps": ep, "link_gap_s": round(sum(g["s"] for g in ep), 3)}
 
     def stop(self) -> Path | None:
         if self.writer is None:
@@ -306,6 +319,17 @@ class Recorder:
             self._fallback = (time.monotonic(), s.t_mcu_us)
         s.t_host = self._fallback[0] + (s.t_mcu_us - self._fallback[1]) * 1e-6
 
+    def _watch_link(self) -> None:
+        lost = bool(getattr(self.reader, "lost", False))
+        if lost and not self._was_lost and self.writer is not None:
+            self.writer.sync()  # what is recorded so far is on disk before the gap
+            self.log(f"record: link lost during {self.writer.path.name}; recording on, the gap is marked")
+        self._was_lost = lost
+        conn = getattr(self.reader, "connections", 0)
+        if conn != self._connection:
+            self._connection = conn
+            self._fallback = None  # the new connection's MCU clock starts anew
+
     def _drain_cameras(self) -> None:
         for c in self.cameras:
             if c.error:
@@ -321,6 +345,7 @@ class Recorder:
         if self.teleop is not None:
             timeout = max(0.0, min(timeout, self._next_cycle - now))
         samples = self.reader.poll(timeout)
+        self._watch_link()
         for s in samples:
             self._host_time(s)
         if samples:
@@ -365,7 +390,8 @@ class Recorder:
         if self.teleop is not None:
             held = sum(self.teleop.stats.held.values())
             tele = f" | robot {self.teleop.stats.cycles} cycles held {held}"
-        return f"{head} | enc {r.rate_hz:6.1f} Hz drop {r.dropped} | {cams}{tele}"
+        lost = " LINK LOST" if getattr(r, "lost", False) else ""
+        return f"{head} | enc {r.rate_hz:6.1f} Hz drop {r.dropped}{lost} | {cams}{tele}"
 
     def close(self) -> None:
         with contextlib.suppress(Exception):

@@ -83,9 +83,10 @@ def run(args: argparse.Namespace) -> int:
 
     from .calib import Calibration, CalibrationError
     from .cameras import CameraError, CameraThread, open_camera
+    from .link import Link
     from .record import HELP, KeyControl, Recorder, cal_scene, robot_meta, sim_calibration
     from .robot import Robot, RobotError
-    from .stream import NoDeviceError, StreamReader
+    from .stream import NoDeviceError
     from .transport import TransportError
 
     if args.episodes is not None and args.episodes < 1:
@@ -135,14 +136,11 @@ def run(args: argparse.Namespace) -> int:
     tty = sys.stderr.isatty()
     failure = None
     try:
+        # a live device that goes away is reconnected; the episode goes on and marks the gap
+        reader = Link(transport, reconnect=not args.replay)
         try:
-            transport.open()
-        except TransportError as exc:
-            raise CliError(str(exc)) from None
-        reader = StreamReader(transport)
-        try:
-            reader.connect(timeout=3.0)
-        except NoDeviceError as exc:
+            reader.open(timeout=3.0)
+        except (NoDeviceError, TransportError) as exc:
             raise CliError(str(exc)) from None
         if cal is None:
             # the sim's exoskeleton: take its first second as the calibration pose

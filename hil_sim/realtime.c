@@ -185,6 +185,46 @@ static void rt_iteration(int fd, bool *blocked)
     s->now_ns = next < r ? next : r; /* late: replay from the event; early (input): now */
 }
 
+static volatile sig_atomic_t g_unplug, g_replug;
+
+static void on_plug_signal(int sig)
+{
+    if (sig == SIGUSR1) {
+        g_unplug = 1;
+    } else {
+        g_replug = 1;
+    }
+}
+
+/* A new pty, linked at --pty-link, announced on stdout. *fd = -2 when the link is refused. */
+static int attach_pty(int *fd, int *slave, char *path, size_t path_len, char *err, size_t err_len)
+{
+    *fd = open_pty(path, path_len, slave, err, err_len);
+    if (*fd < 0) {
+        return -1;
+    }
+    if (g_sim.opt.pty_link != NULL && make_link(g_sim.opt.pty_link, path, err, err_len) != 0) {
+        close(*fd);
+        close(*slave);
+        *fd = -2;
+        return -1;
+    }
+    printf("PTY %s\n", path);
+    fflush(stdout);
+    return 0;
+}
+
+static void detach_pty(int *fd, int *slave, const char *path)
+{
+    if (g_sim.opt.pty_link != NULL) {
+        remove_link(g_sim.opt.pty_link, path);
+    }
+    close(*fd);
+    close(*slave);
+    *fd = -1;
+    *slave = -1;
+}
+
 int sim_run_realtime(char *err, size_t err_len)
 {
     struct sim *s = &g_sim;
@@ -208,24 +248,40 @@ int sim_run_realtime(char *err, size_t err_len)
     }
     char path[128];
     int slave = -1;
-    const int fd = open_pty(path, sizeof path, &slave, err, err_len);
-    if (fd < 0) {
-        return 1;
+    int fd = -1;
+    if (attach_pty(&fd, &slave, path, sizeof path, err, err_len) != 0) {
+        return fd == -2 ? 2 : 1;
     }
-    if (s->opt.pty_link != NULL && make_link(s->opt.pty_link, path, err, err_len) != 0) {
-        close(fd);
-        close(slave);
-        return 2;
-    }
-    printf("PTY %s\n", path);
-    fflush(stdout);
+    /* SIGUSR1 unplugs the host link (the pty closes: the host reads EIO), SIGUSR2 plugs in a
+     * new one (a new `PTY` line, the link moved to it): a replug without killing the process. */
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_plug_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGUSR1, &sa, NULL);
+    sigaction(SIGUSR2, &sa, NULL);
     const uint64_t t0 = mono_ns();
     const uint64_t run_ns = s->opt.seconds > 0.0 ? (uint64_t)(s->opt.seconds * 1e9) : UINT64_MAX;
     /* A host killed with SIGKILL cannot stop its sim: end when the parent is gone (we are
      * re-parented), or the orphan would serve a pty nobody reads, forever, at 15 % of a core. */
     const pid_t parent = getppid();
     uint64_t t_parent = t0;
+    int rc = 0;
     while (!g_sim_stop && mono_ns() - t0 < run_ns) {
+        if (g_unplug) {
+            g_unplug = 0;
+            if (fd >= 0) {
+                detach_pty(&fd, &slave, path);
+                fprintf(stderr, "airexo-sim: host link unplugged (SIGUSR1)\n");
+            }
+        }
+        if (g_replug) {
+            g_replug = 0;
+            if (fd < 0 && attach_pty(&fd, &slave, path, sizeof path, err, err_len) != 0) {
+                rc = 1;
+                break;
+            }
+        }
         rt_iteration(fd, &blocked);
         if (mono_ns() - t_parent >= 100000000u) {
             t_parent = mono_ns();
@@ -235,10 +291,8 @@ int sim_run_realtime(char *err, size_t err_len)
             }
         }
     }
-    if (s->opt.pty_link != NULL) {
-        remove_link(s->opt.pty_link, path);
+    if (fd >= 0) {
+        detach_pty(&fd, &slave, path);
     }
-    close(fd);
-    close(slave);
-    return 0;
+    return rc;
 }

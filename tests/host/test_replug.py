@@ -133,6 +133,34 @@ def test_kill_and_restart_of_the_sim_is_reported_and_reconnected(tmp_path: Path,
     assert s["last_seq"] - s["first_seq"] + 1 == s["samples"] + s["dropped"], s  # seq runs on across it
 
 
+def test_pty_unplugged_and_plugged_again_without_a_restart(tmp_path: Path, procs) -> None:
+    """SIGUSR1 closes the sim's pty (the host reads EIO), SIGUSR2 opens a new one at the link."""
+    link = tmp_path / "exo.pty"
+    sim, _ = start_sim(link)
+    procs.append(sim)
+    host, err = start_host(link)
+    procs.append(host)
+    err.wait_for("hil-sim", 10)
+    time.sleep(0.5)
+    t_unplug = time.monotonic()
+    sim.send_signal(signal.SIGUSR1)
+    t_lost, _ = err.wait_for("link lost", 5)
+    assert t_lost - t_unplug <= 0.1
+    time.sleep(1.5)
+    n = len(err.lines)
+    sim.send_signal(signal.SIGUSR2)
+    assert sim.stdout is not None and sim.stdout.readline().startswith("PTY ")
+    t_up = time.monotonic()
+    t_back, _ = err.wait_for("reconnected after", 5, after=n)
+    assert t_back - t_up <= 1.0
+    time.sleep(1.0)
+    host.send_signal(signal.SIGINT)
+    out, _ = host.communicate(timeout=10)
+    assert host.returncode == 0, err.text()
+    lk = json.loads(out.strip().splitlines()[-1])["link"]
+    assert lk["reconnects"] >= 1 and lk["connection_clock_synced"] and lk["connection_samples"] >= 20, lk
+
+
 def test_ctrl_c_during_a_gap_ends_with_the_summary(tmp_path: Path, procs) -> None:
     link = tmp_path / "exo.pty"
     sim, _ = start_sim(link)

@@ -33,14 +33,20 @@ ASAN_BUILD := $(BUILD)/asan
 # Everything else (unit tests, vectors, virtual-time sim and its soak, fuzz replays) runs.
 ASAN_CTEST_EXCLUDE := ^sim\.test_sim_realtime$$
 
-.PHONY: fuzz fuzz-short fuzz-build fuzz-seeds asan-test
+.PHONY: fuzz fuzz-short fuzz-build fuzz-seeds fuzz-toolchain asan-test
 
-$(FUZZ_DIR)/fuzz_modbus: tests/fuzz/fuzz_modbus.c $(FUZZ_DEPS)
-	@mkdir -p $(@D)
+# clang links libFuzzer only with its runtime package (Debian: libclang-rt-14-dev, which
+# clang merely recommends): say so instead of failing with a linker error.
+fuzz-toolchain: deps
+	@mkdir -p $(FUZZ_DIR)
+	@printf 'int LLVMFuzzerTestOneInput(const unsigned char *d, unsigned long n) { (void)d; return (int)(n & 0); }\n' \
+	  | $(FUZZ_CC) -x c -fsanitize=fuzzer,address,undefined - -o $(FUZZ_DIR)/.toolchain-check 2>/dev/null \
+	  || { echo "error: $(FUZZ_CC) cannot link -fsanitize=fuzzer; install libclang-rt-14-dev" >&2; exit 1; }
+
+$(FUZZ_DIR)/fuzz_modbus: tests/fuzz/fuzz_modbus.c $(FUZZ_DEPS) | fuzz-toolchain
 	$(FUZZ_CC) $(FUZZ_CFLAGS) $(FUZZ_MODBUS_SRC) -o $@
 
-$(FUZZ_DIR)/fuzz_host_cmd: tests/fuzz/fuzz_host_cmd.c $(FUZZ_DEPS)
-	@mkdir -p $(@D)
+$(FUZZ_DIR)/fuzz_host_cmd: tests/fuzz/fuzz_host_cmd.c $(FUZZ_DEPS) | fuzz-toolchain
 	$(FUZZ_CC) $(FUZZ_CFLAGS) tests/fuzz/fuzz_host_cmd.c $(FUZZ_CORE_SRC) -o $@
 
 $(FUZZ_DIR)/seeds/.stamp: tests/fuzz/make_seeds.py tests/vectors/protocol_v1.txt | setup
@@ -48,7 +54,7 @@ $(FUZZ_DIR)/seeds/.stamp: tests/fuzz/make_seeds.py tests/vectors/protocol_v1.txt
 	$(PY) tests/fuzz/make_seeds.py $(FUZZ_DIR)/seeds >/dev/null
 	touch $@
 
-fuzz-build: deps $(FUZZ_DIR)/fuzz_modbus $(FUZZ_DIR)/fuzz_host_cmd
+fuzz-build: $(FUZZ_DIR)/fuzz_modbus $(FUZZ_DIR)/fuzz_host_cmd
 fuzz-seeds: $(FUZZ_DIR)/seeds/.stamp
 
 fuzz: setup fuzz-build fuzz-seeds

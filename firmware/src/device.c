@@ -299,7 +299,7 @@ static void bad_command(uint8_t type, const char *why, size_t got, size_t want)
         ax_text_uint(&t, type);
     }
     ax_text_str(&t, why);
-    if (want) {
+    if (got != want) { /* a length error (never equal); not `want`: 0 is a valid expectation */
         ax_text_uint(&t, (uint32_t)got);
         ax_text_str(&t, " bytes, expected ");
         ax_text_uint(&t, (uint32_t)want);

@@ -7,7 +7,7 @@ flipped (bad CRC), 3 as 1 with version 1 put in front. The stream is fed in chun
 bytes. Invariants: ``feed`` raises nothing, its buffer stays within one frame, every byte and
 every delimited frame is accounted for (a message or a counted reject), and every message
 re-encodes to a frame of the input, in input order (up to what a receiver is told to ignore:
-reserved bytes, text after its NUL, non-ASCII text, which the host shows as '?').
+reserved bytes, text after its NUL, and non-ASCII text, which the host replaces).
 
     .venv/bin/python tests/fuzz/fuzz_frame_decoder.py [libFuzzer flags] [corpus dirs / files]
 """

@@ -177,6 +177,7 @@ struct reply {
     uint8_t kind;
     uint8_t a, b;   /* ACK: command; ERROR: code, detail */
     uint16_t arg;   /* ERROR arg */
+    char text[AX_ERROR_TEXT_MAX + 1]; /* ERROR: its text ends with this */
     uint32_t token; /* PONG */
     uint32_t bad;   /* HEALTH: host_rx_bad when it was asked */
     bool streaming; /* INFO */
@@ -201,26 +202,37 @@ static struct reply *expect(uint8_t kind)
     return r;
 }
 
-/* Payload lengths from docs/protocol.md section 2 (host->device types; the rest are refused). */
-static bool cmd_len_ok(uint8_t t, size_t n, bool *known)
+/* Payload lengths from docs/protocol.md section 2; false for a type not in the table. */
+static bool len_range(uint8_t t, size_t *lo, size_t *hi)
 {
-    *known = true;
+    size_t a;
+    size_t b;
     switch (t) {
     case AX_CMD_START:
     case AX_CMD_STOP:
     case AX_CMD_GET_INFO:
-    case AX_CMD_GET_HEALTH: return n == 0;
-    case AX_CMD_SET_RATE: return n == 2;
-    case AX_CMD_SET_CONFIG: return n >= 5 && n <= 85;
-    case AX_CMD_PING: return n == 4;
-    case AX_MSG_SAMPLE: return n == 88;
-    case AX_MSG_DEVICE_INFO: return n >= 38 && n <= 118;
-    case AX_MSG_HEALTH: return n == 152;
-    case AX_MSG_ERROR: return n >= 4 && n <= 68;
-    case AX_MSG_PONG: return n == 12;
-    case AX_MSG_ACK: return n == 1;
-    default: *known = false; return false;
+    case AX_CMD_GET_HEALTH: a = b = 0; break;
+    case AX_CMD_SET_RATE: a = b = 2; break;
+    case AX_CMD_SET_CONFIG: a = 5, b = 85; break;
+    case AX_CMD_PING: a = b = 4; break;
+    case AX_MSG_SAMPLE: a = b = 88; break;
+    case AX_MSG_DEVICE_INFO: a = 38, b = 118; break;
+    case AX_MSG_HEALTH: a = b = 152; break;
+    case AX_MSG_ERROR: a = 4, b = 68; break;
+    case AX_MSG_PONG: a = b = 12; break;
+    case AX_MSG_ACK: a = b = 1; break;
+    default: return false;
     }
+    *lo = a;
+    *hi = b;
+    return true;
+}
+
+static bool len_ok(uint8_t t, size_t n)
+{
+    size_t lo;
+    size_t hi;
+    return len_range(t, &lo, &hi) && n >= lo && n <= hi;
 }
 
 /* The acceptance rules of docs/protocol.md 2.3, written out on their own: an accepted
@@ -265,12 +277,18 @@ static void model_frame(const uint8_t *wire, size_t n)
     uint8_t t = body[1];
     const uint8_t *p = body + 2;
     size_t plen = (size_t)bl - 6;
-    bool known;
-    if (!cmd_len_ok(t, plen, &known) || t < 0x80u) {
+    size_t lo;
+    size_t hi;
+    bool known = len_range(t, &lo, &hi);
+    if (!len_ok(t, plen) || t < 0x80u) {
         m.bad++;
         struct reply *r = expect(R_ERROR);
         r->a = AX_ERR_BAD_COMMAND;
         r->b = t;
+        if (known && !len_ok(t, plen)) {
+            /* docs/protocol.md: "command CMD_PING: payload 3 bytes, expected 4" */
+            snprintf(r->text, sizeof r->text, ": payload %zu bytes, expected %zu", plen, plen < lo ? lo : hi);
+        }
         return;
     }
     switch (t) {
@@ -300,6 +318,7 @@ static void model_frame(const uint8_t *wire, size_t n)
             r->b = e.field;
             r->arg = e.index;
             FZ_CHECK(strlen(e.text) <= AX_ERROR_TEXT_MAX);
+            memcpy(r->text, e.text, sizeof r->text); /* the refusal says why, as the parser does */
             break;
         }
         FZ_CHECK(spec_config_ok(&c));
@@ -354,9 +373,15 @@ static bool matches(const struct reply *r, const struct ax_frame *f, uint32_t t_
     case AX_MSG_ERROR: {
         struct ax_error e;
         FZ_CHECK(ax_error_decode(f->payload, f->len, &e));
-        FZ_CHECK(e.text_len > 0 && memchr(e.text, '\n', e.text_len) == NULL);
+        /* one line of printable text that does not stop mid-sentence */
+        FZ_CHECK(e.text_len > 0 && e.text[e.text_len - 1] != ' ');
+        for (size_t i = 0; i < e.text_len; i++) {
+            FZ_CHECK(e.text[i] >= 0x20 && e.text[i] < 0x7F);
+        }
+        size_t tl = strlen(r->text);
+        bool text_ok = tl <= e.text_len && memcmp(e.text + e.text_len - tl, r->text, tl) == 0;
         return r->kind == R_ERROR && e.code == r->a && (r->a == AX_ERR_RATE || e.detail == r->b) &&
-               e.arg == r->arg;
+               e.arg == r->arg && text_ok;
     }
     case AX_MSG_PONG: {
         struct ax_pong pg;
@@ -405,9 +430,7 @@ static void check_output(uint32_t t_end)
         uint8_t ref[AX_MAX_WIRE];
         long bl = fz_cobs_decode(w, n, ref, sizeof ref);
         FZ_CHECK(bl == (long)(f.len + 6) && fz_crc32(ref, (size_t)bl - 4) == fz_le32(ref + bl - 4));
-        FZ_CHECK(f.type < 0x80u);
-        bool known;
-        FZ_CHECK(cmd_len_ok(f.type, f.len, &known) && known);
+        FZ_CHECK(f.type < 0x80u && len_ok(f.type, f.len));
         if (frames++ == 0) {
             FZ_CHECK(f.type == AX_MSG_DEVICE_INFO); /* the power-up announcement */
             continue;

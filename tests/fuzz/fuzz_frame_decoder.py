@@ -151,6 +151,18 @@ def check(data: bytes) -> None:
     for m in msgs:
         want = reencode(m)
         assert any(f == want for f in frames), f"{m!r} is not a frame of the input"
+    # and none is lost: once synced, every delimited frame of at most one frame's length that
+    # decodes on its own is delivered, whatever the chunking and whatever follows it
+    expected = []
+    for s in segments[1:]:
+        if s and len(s) <= P.MAX_WIRE - 1:
+            try:
+                expected.append(P.decode_frame(s, accept))
+            except P.ProtocolError:
+                pass
+    got = [reencode(m) for m in msgs]
+    lost = [m for m in expected if reencode(m) not in got]
+    assert len(msgs) == len(expected), f"{len(msgs)} messages for {len(expected)} good frames; lost {lost!r}"
 
     # flush counts a trailing partial frame, once, and empties the buffer
     if all(len(s) <= P.MAX_WIRE - 1 for s in [*segments, tail]):

@@ -7,6 +7,8 @@ USB unplugged, pty closed) or silence while streaming: no sample for ``loss_afte
 max(``loss_min_s`` 0.08 s, ``loss_periods`` 3 x the device's sample period), so at the default
 40 Hz (25 ms) and faster a loss is reported within 100 ms; a device streaming slowly (a 10 Hz
 ``--rate``) is declared lost after three missed samples (0.3 s), never on a single late one.
+Until a connection has 10 samples (its rate unknown, START and the ping burst in flight) the
+bound is 0.5 s.
 
 On a loss it prints one line, counts it, and then
 

@@ -190,8 +190,11 @@ class Teleop:
             target, at_limit, ok = self.map.joints(self.enc.deg, near=self._near)
             self.last_target = target
             assert self.safety.last is not None
+            # after a long hold (a stall, a link loss) the exoskeleton may be far away: the first
+            # cycle back already moves at ramp speed (ramping itself is set below)
+            long_hold = self._hold_since is not None and now - self._hold_since > self.cfg.ramp_after_hold_s
             max_step = None
-            if self.ramping:
+            if self.ramping or long_hold:
                 self.stats.ramp_cycles += 1
                 max_step = np.full(self.robot.nq, self.cfg.ramp_speed * self.dt)
             cmd = self.safety.step(target, ok, max_step)
@@ -206,8 +209,8 @@ class Teleop:
             if self._hold_since is None:
                 self._hold_since = now
         elif self._hold_since is not None:
-            # after a long hold the exoskeleton may be far away: come back slowly. A single
-            # failed read (one sample) is not worth a slow ramp: the velocity limit bounds it.
+            # after a long hold come back slowly. A single failed read (one sample) is not worth
+            # a slow ramp: the velocity limit bounds it.
             if now - self._hold_since > self.cfg.ramp_after_hold_s:
                 self.ramping = True
             self._hold_since = None

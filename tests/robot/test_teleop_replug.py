@@ -87,6 +87,7 @@ def test_robot_holds_through_the_gap_and_follows_after(tmp_path: Path) -> None:
         wait(lambda: reader.lost, 5)
         time.sleep(2.0)
         assert th.is_alive()
+        ramp_before = tele.stats.ramp_cycles
         sims.append(start_sim(link))
         wait(lambda: not reader.lost, 5)
         t_back = reader.gaps[-1].t_back
@@ -116,3 +117,8 @@ def test_robot_holds_through_the_gap_and_follows_after(tmp_path: Path) -> None:
     moved = max(float(np.max(np.abs(q - held))) for q in after)
     assert moved > 0.01, moved
     assert reader.reconnects >= 1 and reader.reader.clock.synced
+    # it comes back slowly: ramp-speed steps right after the gap, as after any long hold
+    assert tele.stats.ramp_cycles > ramp_before
+    back = np.array([q for t, q in sent if t >= t_back][:50])
+    step = float(np.max(np.abs(np.diff(np.vstack([held, back]), axis=0))))
+    assert step <= TeleopConfig().ramp_speed / TeleopConfig().rate_hz + 1e-9, step

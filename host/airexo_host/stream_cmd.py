@@ -66,7 +66,7 @@ def add_stuck_argument(p: argparse.ArgumentParser) -> None:
             type=float,
             default=None,
             metavar="S",
-            help="flag an encoder whose value has not changed for S s while others move",
+            help="flag an encoder stuck when its OK value has not changed for S s (0 = off)",
         )
 
 

@@ -224,6 +224,7 @@ static void process_frame(struct encsim_bus *bus, uint64_t t_end, uint64_t t_det
     }
     bus->reply_slot = s->slot;
     bus->reply_corrupted = false;
+    bus->reply_counted = false;
     if (rlen > 0) {
         bus->stats.replies++;
     }
@@ -304,17 +305,31 @@ bool encsim_take_reply(struct encsim_bus *bus, uint64_t now_ns, uint8_t *byte, u
     const unsigned slot = (unsigned)bus->reply_slot;
     const uint8_t sent = bus->reply[bus->reply_pos++];
     const uint8_t got = faults_line_byte(bus->faults, &bus->line_to_master, slot, sent);
+    bus->reply_rx[bus->reply_pos - 1u] = got;
+    struct encsim_capture *c = &bus->history[slot][(bus->history_n[slot] - 1u) % ENCSIM_HISTORY];
     if (got != sent && !bus->reply_corrupted) {
         bus->reply_corrupted = true;
-        struct encsim_capture *c = &bus->history[slot][(bus->history_n[slot] - 1u) % ENCSIM_HISTORY];
-        /* A flipped length byte can make the master wait for more: the later of the two. */
-        const uint64_t end = bus->reply_t0 + (uint64_t)bus->reply_len * bus->char_ns;
-        const uint64_t settle = c->fault == FAULT_TRUNCATED ? c->t_ns + bus->timeout_ns : end;
-        faults_count(bus->faults, FAULT_BIT_ERROR_REPLY, slot, settle);
-        faults_count(bus->faults, FAULT_BIT_ERROR, slot, settle);
         c->corrupted = true;
-        if (c->fault == FAULT_NONE) {
-            faults_count(bus->faults, FAULT_DETECTABLE, slot, settle); /* not already counted */
+    }
+    if (bus->reply_corrupted && !bus->reply_counted) {
+        /* The master decides once it has the length the bytes it got announce (a flipped
+         * function or count byte can make that shorter than the reply: it decides early), or
+         * at its timeout if the reply ends first. Counted then, so the injection settles no
+         * later than the sample that reports it. */
+        const unsigned pos = bus->reply_pos;
+        const size_t want = mb_expected_len(bus->reply_rx, pos);
+        const bool decided = want > 0u && pos >= want;
+        if (decided || pos == bus->reply_len) {
+            const uint64_t settle = decided ? t : c->t_ns + bus->timeout_ns;
+            if (decided) {
+                faults_settle_by(bus->faults, slot, t); /* e.g. a truncated reply decided early */
+            }
+            faults_count(bus->faults, FAULT_BIT_ERROR_REPLY, slot, settle);
+            faults_count(bus->faults, FAULT_BIT_ERROR, slot, settle);
+            if (c->fault == FAULT_NONE) {
+                faults_count(bus->faults, FAULT_DETECTABLE, slot, settle); /* not already counted */
+            }
+            bus->reply_counted = true;
         }
     }
     bus->last_activity_ns = t;

@@ -82,6 +82,8 @@ struct encsim_bus {
     uint64_t reply_t0;
     int reply_slot; /* -1: none */
     bool reply_corrupted;
+    bool reply_counted;                 /* its bit error is counted (once the master can decide) */
+    uint8_t reply_rx[ENCSIM_MAX_FRAME]; /* the reply as the master got it (after bit errors) */
 
     struct bitline line_to_slaves;
     struct bitline line_to_master;

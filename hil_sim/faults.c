@@ -268,6 +268,15 @@ void faults_count(struct faults *f, int kind, unsigned slot, uint64_t settle_ns)
     f->pend_n++;
 }
 
+void faults_settle_by(struct faults *f, unsigned slot, uint64_t t_ns)
+{
+    for (unsigned i = 0; i < f->pend_n; i++) {
+        if (f->pend[i].slot == slot && f->pend[i].t_ns > t_ns) {
+            f->pend[i].t_ns = t_ns;
+        }
+    }
+}
+
 void faults_settle(struct faults *f, uint64_t now_ns)
 {
     unsigned keep = 0;

@@ -126,6 +126,10 @@ const char *link_fault_name(int kind);
 /* Counts an injection now; it settles at settle_ns (see faults_settle). */
 void faults_count(struct faults *f, int kind, unsigned slot, uint64_t settle_ns);
 
+/* Brings slot's pending injections due after t_ns forward to t_ns: its attempt was decided
+ * earlier than they assumed (one attempt per slot is in flight). */
+void faults_settle_by(struct faults *f, unsigned slot, uint64_t t_ns);
+
 /* Moves every injection whose settle time is < now_ns into f->settled. */
 void faults_settle(struct faults *f, uint64_t now_ns);
 

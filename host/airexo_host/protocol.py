@@ -146,7 +146,7 @@ _CRC_RESIDUE = 0x2144DF1C
 class Sample:
     """One set of 16 readings. ``seq``/``t_mcu_us`` are unwrapped by the stream (raw wire values before).
 
-    Equality compares what the device sent (seq, time, readings), not the host's ``t_host``.
+    Equality compares what the device sent (seq, time, readings), not the host's ``t_host`` or ``stuck``.
     """
 
     seq: int
@@ -155,6 +155,8 @@ class Sample:
     age_us: np.ndarray  # uint16[16]
     status: np.ndarray  # uint8[16], Status values
     t_host: float = math.nan  # time.monotonic() of t_mcu_us via the clock map; nan before sync
+    # Host-side verdict, bool[16] (None: not checked): OK readings the stream's stuck detector flagged.
+    stuck: np.ndarray | None = None
     type: ClassVar[MsgType] = MsgType.MSG_SAMPLE
 
     @property
@@ -163,7 +165,9 @@ class Sample:
 
     @property
     def valid(self) -> np.ndarray:
-        return self.status == Status.OK
+        """Fresh, checked readings: status OK and not flagged stuck by the host."""
+        ok = self.status == Status.OK
+        return ok if self.stuck is None else ok & ~self.stuck
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Sample):

@@ -15,6 +15,7 @@ import numpy as np
 
 from . import protocol as P
 from .clock import ClockMap, Exchange
+from .stuck import DEFAULT_STUCK_AFTER_S, StuckDetector
 from .transport import Transport, TransportError
 
 _SLOTS = np.arange(P.NUM_ENCODERS)
@@ -87,6 +88,10 @@ class StreamReader:
 
     Counters: ``dropped`` (seq gaps), ``status_counts`` [16, 9] (per slot, per Status), ``decoder.rejects``
     (frames refused, by reason; ``crc_errors`` for short), ``stalls`` (the link went quiet while streaming).
+
+    Stuck encoders: an OK value bit-identical for ``stuck_after_s`` seconds of device time is flagged
+    (``stuck``, ``stuck_episodes``; ``Sample.stuck``, so ``Sample.valid`` is False for it). A joint truly
+    held that still is flagged too, until it moves; ``stuck_after_s=0`` disables it (see stuck.py).
     """
 
     BURST_PINGS = 8  # quick pings at start so the clock map is usable within ~0.1 s
@@ -104,8 +109,11 @@ class StreamReader:
         clock: ClockMap | None = None,
         sync_clock: bool = True,
         latency_keep: int = 1_000_000,
+        *,
+        stuck_after_s: float = DEFAULT_STUCK_AFTER_S,
     ) -> None:
         self.t = transport
+        self.stuck_detector = StuckDetector(stuck_after_s)
         self.capture = capture
         self.decoder: P.FrameDecoder | _CanDecoder
         if transport.framing == "can":
@@ -152,6 +160,16 @@ class StreamReader:
     @property
     def crc_errors(self) -> int:
         return self.decoder.rejects["crc"]
+
+    @property
+    def stuck(self) -> np.ndarray:
+        """bool[16]: slots flagged stuck now (their latest OK value has not changed for stuck_after_s)."""
+        return self.stuck_detector.stuck.copy()
+
+    @property
+    def stuck_episodes(self) -> np.ndarray:
+        """int[16]: times each slot became flagged stuck."""
+        return self.stuck_detector.episodes.copy()
 
     @property
     def frames(self) -> int:
@@ -328,6 +346,7 @@ class StreamReader:
             self._seq = Unwrapper(self._seq.mod.bit_length() - 1)
             self._tmcu = Unwrapper(32)
             self.clock.reset()
+            self.stuck_detector.reset()
             self._t_first_mcu = None
             self._pings.clear()
             self._pings_sent = 0
@@ -336,6 +355,7 @@ class StreamReader:
             self.dropped += d - 1
         s.seq = self._seq(s.seq) + self._seq_base
         s.t_mcu_us = self._tmcu(s.t_mcu_us)
+        s.stuck = self.stuck_detector.update(s.raw, s.status, s.t_mcu_us)
         if self.first_seq is None:
             self.first_seq = s.seq
         self.last_seq = s.seq
@@ -392,6 +412,7 @@ class StreamReader:
             "rejects": dict(self.decoder.rejects),
             "bytes": self.decoder.bytes_in,
             "stalls": self.stalls,
+            **self.stuck_detector.summary(),
             "latency_ms_p50": _r(self.latency_ms(50)),
             "latency_ms_p99": _r(self.latency_ms(99)),
             "clock": self.clock.info(t_ref),

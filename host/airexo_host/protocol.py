@@ -662,29 +662,29 @@ class FrameDecoder:
         data = self._buf + chunk if self._buf else chunk
         parts = data.split(b"\x00")
         rest = parts.pop()
+        out: list[Message] = []
+        if parts:
+            if not self._synced:
+                self._synced = True
+                if parts[0]:
+                    self.rejects["unsynced"] += 1
+                parts = parts[1:]
+            accept = self.accept
+            for part in parts:
+                if not part:
+                    continue
+                try:
+                    out.append(decode_frame(part, accept))
+                except ProtocolError as exc:
+                    self.rejects[exc.reason] += 1
+            self.frames += len(out)
+        # Only after the complete frames before it: an overlong tail must not cost them their sync.
         if len(rest) > MAX_WIRE - 1:
             # No delimiter for longer than any frame: drop it and resync on the next 0x00.
             self.rejects["overlong"] += 1
             rest = b""
             self._synced = False
         self._buf = rest
-        if not parts:
-            return []
-        if not self._synced:
-            self._synced = True
-            if parts[0]:
-                self.rejects["unsynced"] += 1
-            parts = parts[1:]
-        out: list[Message] = []
-        accept = self.accept
-        for part in parts:
-            if not part:
-                continue
-            try:
-                out.append(decode_frame(part, accept))
-            except ProtocolError as exc:
-                self.rejects[exc.reason] += 1
-        self.frames += len(out)
         return out
 
     def flush(self) -> None:

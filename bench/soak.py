@@ -338,7 +338,7 @@ def main(argv: list[str] | None = None) -> int:
     wall = time.monotonic() - t0
     extra = {
         "rates": rates,
-        "rate_units": {k: RATE_UNIT.get(k, "per request").lstrip("/") for k in rates},
+        "rate_units": {k: "per " + RATE_UNIT.get(k, "/request").lstrip("/") for k in rates},
         "stuck_s": a.stuck_s,
         "seed": a.seed,
         "sim": " ".join(SIM_ARGS),

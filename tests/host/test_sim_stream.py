@@ -194,7 +194,7 @@ def test_virtual_sim_host_counts_equal_injections_exactly(sim: Path, tmp_path: P
 def test_no_faulty_reading_is_ever_ok(sim: Path, tmp_path: Path) -> None:
     """With every detectable fault injected, bit errors included, each OK reading is the true angle
     (within one count) of the sim's truth file. ('stuck' is left out: a frozen but well-formed reply
-    cannot be told from a still joint on the link.)"""
+    cannot be told from a still joint on the link; the host's stuck detector is checked in test_soak.py.)"""
     f = virtual(sim, tmp_path, 1500, ",".join(f"{k}=0.02" for k in KINDS) + ",bit_error=0.001")
     got, reader = replay_samples(f["cap"])
     truth = {int(row["seq"]): row for row in csv.DictReader(f["truth"].open())}

@@ -1,7 +1,8 @@
 /* Real-time mode as the host uses it: one "PTY <path>" line, the slave opened like a
  * USB-serial adapter streams valid frames with increasing seq; a host that stops reading
  * does not stall the sim (the core drops samples: seq gaps); SIGTERM ends it with exit 0
- * and the --report JSON written; the --pty-link symlink exists while it runs. */
+ * and the --report JSON written; the --pty-link symlink exists while it runs. Host-link
+ * faults reach the pty: lost bytes show as bad frames there, no more than the sim counts. */
 #define _GNU_SOURCE
 #include <stdlib.h>
 #include <sys/stat.h>
@@ -73,6 +74,59 @@ static void read_for(int fd, struct reader *r, double seconds)
     }
 }
 
+static unsigned long long json_after(const char *buf, const char *key)
+{
+    const char *p = strstr(buf, key);
+    return p ? strtoull(p + strlen(key), NULL, 10) : 0ull;
+}
+
+static void link_faults(const char *sim)
+{
+    char report[] = "/tmp/airexo-sim-report-XXXXXX";
+    close(mkstemp(report));
+    char *a[] = {(char *)sim, "--realtime", "--baud", "1000000", "--silence-us", "35", "--seconds", "20",
+                 "--faults", "link_drop=0.002", "--report", report, NULL};
+    int o = -1, e = -1;
+    const pid_t pid = spawn(a, &o, &e);
+    char line[256];
+    size_t n = 0;
+    while (n + 1 < sizeof line && read(o, &line[n], 1) == 1 && line[n] != '\n') {
+        n++;
+    }
+    line[n] = '\0';
+    CHECK(strncmp(line, "PTY /dev/", 9) == 0);
+    const int fd = open(line + 4, O_RDWR | O_NOCTTY | O_NONBLOCK);
+    CHECK(fd >= 0);
+    struct termios t;
+    if (fd >= 0 && tcgetattr(fd, &t) == 0) {
+        cfmakeraw(&t);
+        tcsetattr(fd, TCSANOW, &t);
+    }
+    struct reader r;
+    memset(&r, 0, sizeof r);
+    read_for(fd, &r, 1.5);
+    kill(pid, SIGTERM);
+    waitpid(pid, NULL, 0);
+    FILE *f = fopen(report, "r");
+    char buf[16384] = {0};
+    if (f) {
+        buf[fread(buf, 1, sizeof buf - 1, f)] = '\0';
+        fclose(f);
+    }
+    const char *lk = strstr(buf, "\"link_drop\": {");
+    const unsigned long long hit = lk ? json_after(lk, "\"sample_frames\": ") : 0;
+    const unsigned long long other = json_after(buf, "\"other_frames\": ");
+    CHECK(r.samples >= 50u);
+    CHECK(r.bad > 0u);                     /* ~17 % of frames lose a byte on the way */
+    CHECK(r.bad <= hit + other);           /* and only those: each hit frame spoils at most one */
+    unlink(report);
+    if (fd >= 0) {
+        close(fd);
+    }
+    close(o);
+    close(e);
+}
+
 int main(int argc, char **argv)
 {
     if (argc != 2) {
@@ -134,6 +188,7 @@ int main(int argc, char **argv)
     if (fd >= 0) {
         close(fd);
     }
+    link_faults(argv[1]);
     char err[4096];
     slurp(e, err, sizeof err);
     if (err[0]) {

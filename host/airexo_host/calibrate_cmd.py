@@ -132,12 +132,17 @@ def _read_truth(path: str) -> dict[int, np.ndarray]:
             rows = list(csv.reader(f))
     except OSError as exc:
         raise CliError(f"cannot read --truth {path}: {exc.strerror}") from None
-    if not rows or rows[0][:2] != ["seq", "t_us"] or len(rows[0]) != 18:
+    # Columns by name: the sim may add columns (fault masks, link hits) after the truths.
+    want = ["seq"] + [f"truth{k}" for k in range(16)]
+    head = rows[0] if rows else []
+    if not set(want) <= set(head):
         raise CliError(f"--truth {path}: not an airexo-sim truth file (header seq,t_us,truth0..truth15)")
+    seq_col = head.index("seq")
+    cols = [head.index(c) for c in want[1:]]
     out = {}
     for r in rows[1:]:
-        v = np.array([float(x) for x in r[2:18]])
-        out[int(r[0])] = np.where(v < 0, np.nan, v * 360.0 / 4096.0)
+        v = np.array([float(r[c]) for c in cols])
+        out[int(r[seq_col])] = np.where(v < 0, np.nan, v * 360.0 / 4096.0)
     return out
 
 

@@ -88,7 +88,7 @@ def test_an_unplugged_device_is_an_error_not_silence() -> None:
     t.close()
 
 
-def test_unplug_mid_stream_exits_2_with_the_summary_and_keeps_the_capture(tmp_path: Path) -> None:
+def test_unplug_mid_stream_is_reported_and_waited_out_with_the_capture_kept(tmp_path: Path) -> None:
     master, slave = os.openpty()
     path = os.ttyname(slave)
     sent = bytearray(b"\x00")
@@ -108,14 +108,14 @@ def test_unplug_mid_stream_exits_2_with_the_summary_and_keeps_the_capture(tmp_pa
     th = threading.Thread(target=device, daemon=True)
     th.start()
     cap = tmp_path / "c.cap"
-    r = cli("stream", "--port", path, "--summary-json", "--capture", str(cap), "--seconds", "10")
+    r = cli("stream", "--port", path, "--summary-json", "--capture", str(cap), "--seconds", "3")
     th.join()
     os.close(slave)
-    assert r.returncode == 2
+    assert r.returncode == 0, r.stderr  # a device that went away is waited for, not an error
     summary = json.loads(r.stdout.splitlines()[-1])
     assert summary["samples"] == 40 and summary["dropped"] == 0
-    assert "disconnected" in summary["error"] or "failed" in summary["error"]
-    assert r.stderr.strip().splitlines()[-1].startswith(f"airexo-host stream: serial port {path}")
+    assert summary["link"]["losses"] == 1 and summary["link"]["reconnects"] == 0
+    assert f"link lost: serial port {path} disconnected" in r.stderr
     assert cap.read_bytes() == bytes(sent)  # nothing recorded is lost
 
 

@@ -164,12 +164,12 @@ class StreamReader:
     @property
     def stuck(self) -> np.ndarray:
         """bool[16]: slots flagged stuck now (their latest OK value has not changed for stuck_after_s)."""
-        return self.stuck_detector.stuck.copy()
+        return self.stuck_detector.stuck
 
     @property
     def stuck_episodes(self) -> np.ndarray:
         """int[16]: times each slot became flagged stuck."""
-        return self.stuck_detector.episodes.copy()
+        return self.stuck_detector.episodes
 
     @property
     def frames(self) -> int:

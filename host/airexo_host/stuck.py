@@ -31,42 +31,70 @@ class StuckDetector:
             raise ValueError(f"stuck_after_s must be >= 0 seconds, got {stuck_after_s!r}")
         self.stuck_after_s = float(stuck_after_s)
         self._after_us = round(self.stuck_after_s * 1e6)
-        self.stuck = np.zeros(slots, bool)  # current flag per slot
-        self.episodes = np.zeros(slots, np.int64)  # times each slot became flagged
-        self.flagged_readings = np.zeros(slots, np.int64)  # OK readings withheld as stuck
-        self._value = np.full(slots, -1, np.int64)  # last OK raw value, -1: none yet
-        self._since_us = np.zeros(slots, np.int64)  # t_mcu_us of that value's first OK reading
+        self._n = slots
+        # Plain lists: 16 slots in a Python loop cost less per sample than a dozen numpy calls.
+        self._stuck = [False] * slots
+        self._episodes = [0] * slots
+        self._flagged = [0] * slots
+        self._value = [-1] * slots  # last OK raw value, -1: none yet
+        self._since_us = [0] * slots  # t_mcu_us of that value's first OK reading
+        self._none = np.zeros(slots, bool)
+        self._none.flags.writeable = False  # shared by every sample with nothing flagged
 
     @property
     def enabled(self) -> bool:
         return self._after_us > 0
 
+    @property
+    def stuck(self) -> np.ndarray:
+        """bool[slots]: flagged now."""
+        return np.array(self._stuck, bool)
+
+    @property
+    def episodes(self) -> np.ndarray:
+        """int[slots]: times each slot became flagged."""
+        return np.array(self._episodes, np.int64)
+
+    @property
+    def flagged_readings(self) -> np.ndarray:
+        """int[slots]: OK readings withheld as stuck."""
+        return np.array(self._flagged, np.int64)
+
     def reset(self) -> None:
         """Forget the runs (device restarted: its clock starts again); episode counts are kept."""
-        self.stuck[:] = False
-        self._value[:] = -1
-        self._since_us[:] = 0
+        self._stuck = [False] * self._n
+        self._value = [-1] * self._n
 
     def update(self, raw: np.ndarray, status: np.ndarray, t_mcu_us: int) -> np.ndarray:
-        """Takes one sample's readings; returns bool[slots]: the OK readings flagged stuck (a copy)."""
+        """Takes one sample's readings; returns bool[slots]: the OK readings flagged stuck (read-only)."""
         if not self.enabled:
-            return np.zeros_like(self.stuck)
-        ok = status == P.Status.OK
-        changed = ok & (raw.astype(np.int64) != self._value)
-        self._value[changed] = raw[changed]
-        self._since_us[changed] = t_mcu_us
-        self.stuck[changed] = False
-        new = ok & ~self.stuck & (t_mcu_us - self._since_us >= self._after_us)
-        self.stuck |= new
-        self.episodes += new
-        flagged = ok & self.stuck
-        self.flagged_readings += flagged
-        return flagged
+            return self._none
+        ok_status = int(P.Status.OK)
+        after = self._after_us
+        value, since, stuck = self._value, self._since_us, self._stuck
+        hits: list[int] = []
+        for k, (v, s) in enumerate(zip(raw.tolist(), status.tolist(), strict=True)):
+            if s != ok_status:
+                continue  # no value: neither ends nor extends the run
+            if v != value[k]:
+                value[k], since[k], stuck[k] = v, t_mcu_us, False
+                continue
+            if not stuck[k] and t_mcu_us - since[k] >= after:
+                stuck[k] = True
+                self._episodes[k] += 1
+            if stuck[k]:
+                hits.append(k)
+                self._flagged[k] += 1
+        if not hits:
+            return self._none
+        out = np.zeros(self._n, bool)
+        out[hits] = True
+        return out
 
     def summary(self) -> dict[str, object]:
         return {
             "stuck_after_s": self.stuck_after_s,
-            "stuck_now": [int(i) for i in np.flatnonzero(self.stuck)],
-            "stuck_episodes": self.episodes.tolist(),
-            "stuck_readings": self.flagged_readings.tolist(),
+            "stuck_now": [k for k, f in enumerate(self._stuck) if f],
+            "stuck_episodes": list(self._episodes),
+            "stuck_readings": list(self._flagged),
         }

@@ -40,9 +40,8 @@ from . import protocol as P
 from .stream import StreamReader
 from .transport import Transport, TransportError
 
-# Memory bounds: a 10-minute stream must not grow the host (StreamReader's own lists are trimmed here).
+# Memory bounds: a 10-minute stream must not grow the host (StreamReader bounds its own deques).
 LATENCY_KEEP = 20_000  # latency samples kept for the percentiles (the most recent ones, ~20 s at 1 kHz)
-MESSAGES_KEEP = 100  # device errors and acks kept
 GAPS_KEEP = 256
 
 
@@ -89,7 +88,7 @@ class Link:
     ) -> None:
         self.t = transport
         self.capture = capture
-        self.reader_kwargs = dict(reader_kwargs or {})
+        self.reader_kwargs = {"latency_keep": LATENCY_KEEP, **(reader_kwargs or {})}
         self.loss_min_s = loss_min_s
         self.loss_periods = loss_periods
         self.retry_s = retry_s
@@ -114,7 +113,6 @@ class Link:
         self._last_sample = timer()
         self._next_try = 0.0
         self._next_send = 0.0
-        self._next_trim = 0.0
 
     def _new_reader(self) -> StreamReader:
         return StreamReader(self.t, capture=self.capture, **self.reader_kwargs)
@@ -152,9 +150,6 @@ class Link:
         """New samples (seq continued across connections); [] while the device is away. Raises
         TransportError only with ``reconnect=False``."""
         now = self._now()
-        if now >= self._next_trim:
-            self._trim()
-            self._next_trim = now + 1.0
         if self.state == self.STREAMING:
             return self._poll_streaming(timeout, now)
         return self._recover(timeout, now)
@@ -273,14 +268,6 @@ class Link:
             self._first_seq = samples[0].seq
         self._last_seq = samples[-1].seq
         return samples
-
-    def _trim(self) -> None:
-        """Keeps StreamReader's growing lists bounded (the newest entries are the ones used)."""
-        r = self.reader
-        for name, keep in (("latency_s", LATENCY_KEEP), ("errors", MESSAGES_KEEP), ("acks", MESSAGES_KEEP)):
-            lst = getattr(r, name, None)
-            if isinstance(lst, list) and len(lst) > keep + keep // 10:
-                del lst[:-keep]
 
     # ---- what consumers read (the current connection's reader for everything else) --------------
     def __getattr__(self, name: str) -> Any:

@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 import random
 import time
+from collections import deque
 from collections.abc import Callable, Iterator
 from typing import BinaryIO
 
@@ -17,6 +18,8 @@ from . import protocol as P
 from .clock import ClockMap, Exchange
 from .stuck import DEFAULT_STUCK_AFTER_S, StuckDetector
 from .transport import Transport, TransportError
+
+MESSAGES_KEEP = 100  # device errors and acks kept (the newest)
 
 _SLOTS = np.arange(P.NUM_ENCODERS)
 # A SAMPLE on the wire: header + payload + CRC, one COBS overhead byte, the delimiter.
@@ -108,7 +111,7 @@ class StreamReader:
         stall_after_s: float = 0.5,
         clock: ClockMap | None = None,
         sync_clock: bool = True,
-        latency_keep: int = 1_000_000,
+        latency_keep: int = 100_000,
         *,
         stuck_after_s: float = DEFAULT_STUCK_AFTER_S,
     ) -> None:
@@ -141,11 +144,11 @@ class StreamReader:
         self.last: P.Sample | None = None
         self.info: P.DeviceInfo | None = None
         self.health: P.Health | None = None
-        self.errors: list[P.DeviceError] = []
-        self.acks: list[int] = []
+        # Bounded: a stream runs for hours (a 10-minute one must not grow the host; docs/reliability.md).
+        self.errors: deque[P.DeviceError] = deque(maxlen=MESSAGES_KEEP)
+        self.acks: deque[int] = deque(maxlen=MESSAGES_KEEP)
         self.unmatched_pongs = 0
-        self.latency_s: list[float] = []
-        self._latency_keep = latency_keep
+        self.latency_s: deque[float] = deque(maxlen=latency_keep)  # the newest ones
         self._pending: list[P.Sample] = []
         self._pings: dict[int, float] = {}
         self._pings_sent = 0
@@ -237,7 +240,6 @@ class StreamReader:
     def set_config(self, cfg: P.Config, timeout: float = 1.0) -> None:
         """Send a configuration; raises the device's refusal as ConfigError/TransportError."""
         cfg.validate()
-        before = len(self.errors)
         m = self.request(
             P.Command(P.MsgType.CMD_SET_CONFIG, config=cfg),
             lambda m: (
@@ -248,7 +250,7 @@ class StreamReader:
         if m is None:
             raise TransportError(f"{self.t.name}: no answer to SET_CONFIG within {timeout:g} s")
         if isinstance(m, P.DeviceError):
-            del self.errors[before:]
+            self.errors.remove(m)  # raised instead, not reported twice
             raise TransportError(f"{self.t.name}: {m.describe()}")
 
     def connect(self, timeout: float = 2.0, start: bool = True) -> None:
@@ -369,8 +371,7 @@ class StreamReader:
         if self.clock.synced:
             s.t_host = self.clock.to_host(s.t_mcu_us)
             lat = t_done - s.t_host - self.t.wire_time_s(SAMPLE_WIRE_LEN)
-            if len(self.latency_s) < self._latency_keep:
-                self.latency_s.append(lat)
+            self.latency_s.append(lat)
         return True
 
     def _handle(self, m: P.Message, t_rx: float) -> None:

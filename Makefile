@@ -11,7 +11,7 @@ endif
 VENV := .venv
 PY := $(VENV)/bin/python
 BUILD := build
-APT_PKGS := gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm cmake ninja-build clang
+APT_PKGS := gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm cmake ninja-build clang libclang-rt-dev
 # Each area adds its own targets in mk/<area>.mk and may append to these:
 TEST_PREREQS :=# built before the tests run (e.g. the ARM image)
 

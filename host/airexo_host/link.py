@@ -26,7 +26,6 @@ gap is kept in ``gaps`` (host time.monotonic() of the loss and of the return).
 
 from __future__ import annotations
 
-import inspect
 import sys
 import time
 from collections import Counter, deque
@@ -61,11 +60,6 @@ class Gap:
             "s": round(self.duration_s(now), 3),
             "reason": self.reason,
         }
-
-
-def reader_accepts(name: str) -> bool:
-    """Whether this StreamReader takes keyword ``name`` (options added to stream.py over time)."""
-    return name in inspect.signature(StreamReader).parameters
 
 
 class Link:

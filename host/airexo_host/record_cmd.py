@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from .cli import CliError
-from .stream_cmd import SIM_OPTIONS, _sim_args
+from .stream_cmd import SIM_OPTIONS, _sim_args, add_stuck_argument, reader_kwargs
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -41,6 +41,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--teleop-rate", type=float, default=100.0, help="teleop cycle rate in Hz (default 100)")
     p.add_argument("--episodes", type=int, help="stop after this many saved episodes")
     p.add_argument("--episode-seconds", type=float, help="end each episode after this many seconds")
+    add_stuck_argument(p)
     p.add_argument("--autostart", action="store_true", help="start an episode at once (and after each save)")
     p.add_argument("--sync-s", type=float, default=0.5, help=argparse.SUPPRESS)
     src = p.add_mutually_exclusive_group()
@@ -137,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
     failure = None
     try:
         # a live device that goes away is reconnected; the episode goes on and marks the gap
-        reader = Link(transport, reconnect=not args.replay)
+        reader = Link(transport, reader_kwargs=reader_kwargs(args), reconnect=not args.replay)
         try:
             reader.open(timeout=3.0)
         except (NoDeviceError, TransportError) as exc:

@@ -56,18 +56,28 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         g.add_argument(opt, type=typ, default=None, help=help_text)
 
 
-def add_stuck_argument(p: argparse.ArgumentParser) -> None:
-    """--stuck-after-s, where this StreamReader detects stuck encoders (stream.py's option)."""
-    from .link import reader_accepts
-
-    if reader_accepts("stuck_after_s"):
-        p.add_argument(
-            "--stuck-after-s",
-            type=float,
-            default=None,
-            metavar="S",
-            help="flag an encoder stuck when its OK value has not changed for S s (0 = off)",
+def _stuck_seconds(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not v >= 0:  # also refuses nan
+        raise argparse.ArgumentTypeError(
+            f"{text} is not a number of seconds >= 0 (0 turns stuck detection off)"
         )
+    return v
+
+
+def add_stuck_argument(p: argparse.ArgumentParser) -> None:
+    """--stuck-after-s (stream, teleop, record): the StreamReader's stuck-encoder threshold."""
+    p.add_argument(
+        "--stuck-after-s",
+        type=_stuck_seconds,
+        default=None,
+        metavar="S",
+        help="flag an encoder stuck (its readings invalid: teleop holds) when its OK value has not "
+        "changed for S s (default 2; 0 = off, for encoders that repeat exactly at rest)",
+    )
 
 
 def reader_kwargs(args: argparse.Namespace) -> dict[str, Any]:

@@ -11,6 +11,7 @@ from typing import Any
 
 from airexo_host.cli import CliError
 from airexo_host.robot_cmd import add_robot_arguments, build_robot
+from airexo_host.stream_cmd import add_stuck_argument, reader_kwargs
 from airexo_host.view import add_view_arguments, open_view
 
 
@@ -61,7 +62,7 @@ def open_source(args: argparse.Namespace, reconnect: bool = False) -> tuple[Any,
     reader: Any
     try:
         if reconnect:
-            reader = Link(transport, reconnect=not args.replay)
+            reader = Link(transport, reader_kwargs=reader_kwargs(args), reconnect=not args.replay)
             reader.open()
         else:
             transport.open()
@@ -136,6 +137,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ramp-speed", type=float, default=0.3, help="joint speed while ramping in (rad/s)")
     p.add_argument("--seconds", type=float, default=None, help="stop after N seconds (default: Ctrl-C)")
     p.add_argument("--summary-json", action="store_true", help="one JSON summary on stdout at exit")
+    add_stuck_argument(p)
     p.add_argument(
         "--flexiv-sn", metavar="SN[,SN]", help="Flexiv serial number(s): one system or one per arm"
     )

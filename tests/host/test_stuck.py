@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 from airexo_host import protocol as P
@@ -145,3 +150,31 @@ def test_stream_reader_default_threshold_and_restart() -> None:
     got = _stream(r, dev, 10, frozen=1)
     assert r.resets == 1 and not r.stuck.any() and all(s.valid.all() for s in got)
     assert r.stuck_episodes[1] == 1
+
+
+def _host(*args: str) -> subprocess.CompletedProcess[str]:
+    exe = str(Path(sys.executable).with_name("airexo-host"))
+    return subprocess.run([exe, *args], capture_output=True, text=True, timeout=60)
+
+
+def test_stream_flags_a_frozen_sim_encoder_with_the_cli_threshold() -> None:
+    """End to end in real time: slot 2 of the sim freezes for 2 s episodes; `--stuck-after-s 0.5` flags it
+    (and only it) in the summary a user reads."""
+    r = _host(
+        "stream", "--seconds", "3", "--summary-json", "--stuck-after-s", "0.5",
+        "--sim-faults", "stuck@2=0.02,stuck_s=2",
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout.splitlines()[-1])
+    assert s["stuck_after_s"] == 0.5
+    assert s["stuck_episodes"][2] >= 1 and s["stuck_readings"][2] > 0
+    assert sum(s["stuck_episodes"]) == s["stuck_episodes"][2]  # the moving encoders are never flagged
+
+
+@pytest.mark.parametrize("cmd", ["stream", "teleop", "record"])
+def test_a_negative_threshold_is_one_line_exit_2(cmd: str) -> None:
+    r = _host(cmd, "--stuck-after-s", "-1")
+    assert r.returncode == 2
+    last = r.stderr.strip().splitlines()[-1]
+    assert "--stuck-after-s" in last
+    assert last.endswith("-1 is not a number of seconds >= 0 (0 turns stuck detection off)")

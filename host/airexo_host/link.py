@@ -100,6 +100,7 @@ class Link:
         self.last_error: str | None = None  # the latest reason opening failed while away
         self._base: dict[str, int] = Counter()
         self._status_base = np.zeros_like(self.reader.status_counts)
+        self._stuck_base = np.zeros((2, P.NUM_ENCODERS), np.int64)  # episodes, flagged readings per slot
         self._rejects_base: Counter[str] = Counter()
         self._seq_off: int | None = 0
         self._first_seq: int | None = None
@@ -249,7 +250,13 @@ class Link:
         self._base["bytes"] += r.decoder.bytes_in
         self._base["frames"] += r.frames
         self._status_base += r.status_counts
+        self._stuck_base += self._stuck_counts(r)
         self._rejects_base.update(r.decoder.rejects)
+
+    @staticmethod
+    def _stuck_counts(r: StreamReader) -> np.ndarray:
+        d = r.stuck_detector.summary()
+        return np.array([d["stuck_episodes"], d["stuck_readings"]], np.int64)
 
     def _number(self, samples: list[P.Sample]) -> list[P.Sample]:
         if not samples:
@@ -320,6 +327,8 @@ class Link:
             stalls=self.stalls,
             encoders=[{P.STATUS_NAMES[k]: int(c) for k, c in enumerate(row) if c} for row in counts],
         )
+        stuck = self._stuck_base + self._stuck_counts(r)
+        out.update(stuck_episodes=stuck[0].tolist(), stuck_readings=stuck[1].tolist())
         out["link"] = {
             "state": self.state,
             "losses": self.losses,

@@ -85,3 +85,21 @@ def test_a_slow_device_is_lost_after_three_periods_not_one(buses) -> None:
     assert link.loss_after_s == pytest.approx(0.3, abs=0.02)
     dt = lost_after(link, 2.0) + 0.1
     assert 0.25 <= dt <= 0.45, dt
+
+
+def test_stuck_counts_are_totals_across_connections(buses) -> None:
+    """The encoders in frames() never move: with a 0.1 s threshold each connection flags all 16 once,
+    and the summary a user reads adds both connections (not just the latest one)."""
+    tx, rx = buses
+    t = CanTransport("virtual:z", P.CAN_ID_BASE, bus=rx)
+    link = Link(t, reader_kwargs={"stuck_after_s": 0.1}, log=lambda _m: None)
+    for m in frames(0, 0):
+        tx.send(m)
+    link.open(timeout=0.5)
+    stream(tx, link, 30, 0.01, 1)
+    lost_after(link, 1.0)
+    stream(tx, link, 20, 0.01, 0)
+    assert link.reconnects == 1
+    s = link.summary()
+    assert s["stuck_episodes"] == [2] * 16
+    assert all(n > 0 for n in s["stuck_readings"])

@@ -42,6 +42,9 @@ ENC_DTYPE = np.dtype(
     ]
 )
 assert ENC_DTYPE.itemsize == 104
+# Set in a recorded status (over the device's status bits) where the host flagged the encoder stuck:
+# the device said OK, but the value had been frozen too long (stuck.py), so it is not valid either.
+STATUS_HOST_STUCK = 0x80
 
 # magic, payload length, t_host (capture time), frame number from the camera
 FRAME_HDR = struct.Struct("<4sIdQ")
@@ -136,7 +139,9 @@ class EpisodeWriter:
             return
         rec = np.zeros(len(samples), ENC_DTYPE)
         for i, s in enumerate(samples):
-            rec[i] = (s.t_host, s.t_mcu_us, s.seq, s.raw, s.age_us, s.status)
+            stuck = getattr(s, "stuck", None)
+            status = s.status if stuck is None else s.status | (stuck.astype(np.uint8) * STATUS_HOST_STUCK)
+            rec[i] = (s.t_host, s.t_mcu_us, s.seq, s.raw, s.age_us, status)
         self.add_encoder_records(rec)
 
     def add_encoder_records(self, rec: np.ndarray) -> None:

@@ -350,7 +350,7 @@ class Recorder:
             self._host_time(s)
         if samples:
             last = samples[-1]
-            ok = last.status == 0
+            ok = last.valid  # status OK and not flagged stuck
             self.latest_deg[ok] = last.raw[ok] * RAW_TO_DEG
         if self.writer is not None and samples:
             self.writer.add_samples(samples)

@@ -11,6 +11,7 @@ import pytest
 from airexo_host.calib import Calibration, GripperCal, JointCal
 from airexo_host.episode import (
     ENC_DTYPE,
+    STATUS_HOST_STUCK,
     Episode,
     EpisodeError,
     EpisodeWriter,
@@ -101,6 +102,21 @@ def test_fault_status_is_never_a_valid_joint(tmp_path: Path) -> None:
     w.close()
     _, _, ok = Episode.load(tmp_path / "ep").exo_joints()
     assert ok.tolist() == [[True, False], [False, True]]
+
+
+def test_a_reading_the_host_flagged_stuck_is_recorded_invalid(tmp_path: Path) -> None:
+    """Status OK from the device, but the stream's stuck detector flagged slot 1: the episode keeps the
+    device's status in the low bits and marks the host's verdict, so loading never makes it a joint value."""
+    flagged = _sample(0, [10.0, 30.0])
+    flagged.stuck = np.zeros(16, bool)
+    flagged.stuck[1] = True
+    w = EpisodeWriter(tmp_path / "ep", _meta())
+    w.add_samples([flagged, _sample(1, [10.0, 31.0])])
+    w.close()
+    ep = Episode.load(tmp_path / "ep")
+    assert ep.enc["status"][0, 1] == STATUS_HOST_STUCK and ep.enc["status"][0, 0] == 0
+    _, _, ok = ep.exo_joints()
+    assert ok.tolist() == [[True, False], [True, True]]
 
 
 def test_torn_tail_and_interrupted_recording_load(tmp_path: Path) -> None:

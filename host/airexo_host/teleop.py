@@ -74,6 +74,7 @@ class EncoderState:
         self.deg = np.zeros(16)
         self.t_ok = np.full(16, -np.inf)
         self.status = np.full(16, 8, np.uint8)  # DISABLED until heard from
+        self.stuck = np.zeros(16, bool)  # the stream's stuck-encoder verdict on the latest sample
         self.last_sample: Any = None
 
     def update(self, samples: list[Any], now: float) -> None:
@@ -82,6 +83,8 @@ class EncoderState:
             self.deg[ok] = s.raw[ok].astype(np.float64) * RAW_TO_DEG
             self.t_ok[ok] = now
             self.status = np.asarray(s.status, np.uint8).copy()
+            stuck = getattr(s, "stuck", None)
+            self.stuck = np.zeros(16, bool) if stuck is None else np.asarray(stuck, bool).copy()
             self.last_sample = s
 
 
@@ -181,6 +184,10 @@ class Teleop:
         self.enc.update(samples, now)
         slots = self.commanded_slots
         if np.any(np.isin(self.enc.status[slots], list(FAULT_STATUSES))):
+            cmd = self.safety.hold(Hold.FAULT)
+        elif np.any(self.enc.stuck[slots]):
+            # a frozen encoder (stream.py's stuck detector): its OK value is not where the joint is
+            self.stats.held["stuck"] = self.stats.held.get("stuck", 0) + 1
             cmd = self.safety.hold(Hold.FAULT)
         elif np.any(now - self.enc.t_ok[slots] > self.cfg.stall_s):
             cmd = self.safety.hold(Hold.STALL)

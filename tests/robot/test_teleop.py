@@ -140,6 +140,31 @@ def test_watchdog_holds_on_a_faulty_commanded_encoder_only(robot):
     assert tele.cycle(clock(), [sample(q, 3, {9: 1})]).hold == Hold.NONE  # one stale reading: still fresh
 
 
+def test_a_stuck_commanded_encoder_holds_the_robot_until_it_moves(robot):
+    """Status OK but the stream flagged the encoder stuck (frozen): the robot holds; the gripper's does
+    not; once the value changes the robot follows again, ramping in after the long hold."""
+    tele, _, clock = make(robot)
+    start(tele, clock, robot.home)
+    tele.ramping = False
+    q = robot.home.copy()
+    q[1] = 0.1
+    frozen = sample(q, 1)
+    frozen.stuck = np.zeros(16, bool)
+    frozen.stuck[1] = True
+    for _ in range(100):  # 0.2 s of a frozen left joint 2
+        clock.t += 0.002
+        cmd = tele.cycle(clock(), [frozen])
+        assert cmd.hold == Hold.FAULT
+        np.testing.assert_array_equal(cmd.q, robot.home)
+    assert tele.stats.held["stuck"] == 100
+    grip = sample(q, 2)
+    grip.stuck = np.zeros(16, bool)
+    grip.stuck[7] = True  # only the gripper handle frozen: the arm follows
+    clock.t += 0.002
+    cmd = tele.cycle(clock(), [grip])
+    assert cmd.hold == Hold.NONE and cmd.q[1] > robot.home[1] and tele.ramping
+
+
 def test_collision_target_is_not_sent(robot):
     tele, backend, clock = make(robot)
     start(tele, clock, robot.home)

@@ -1,7 +1,8 @@
 # Fuzzing and sanitizer builds (issue 7). Included by the top Makefile; VENV, PY, BUILD exist.
 #
 #   make fuzz         long runs: FUZZ_RUNS (10^6) executions per target, one target at a time,
-#                     figures into bench/fuzz.json; fails on any crash (a few minutes)
+#                     figures into bench/fuzz.json; fails on any crash, or a target that has
+#                     not reached FUZZ_RUNS within FUZZ_MAX_S (1800) seconds (about 6 minutes)
 #   make fuzz-short   FUZZ_SHORT_S (5) seconds per target after replaying seeds and regressions;
 #                     part of make test (~30 s)
 #   make asan-test    the whole native tree under ASan + UBSan in build/asan, then its ctest;
@@ -19,6 +20,7 @@
 FUZZ_DIR := $(BUILD)/fuzz
 FUZZ_CC ?= clang
 FUZZ_RUNS ?= 1000000
+FUZZ_MAX_S ?= 1800
 FUZZ_SHORT_S ?= 5
 FUZZ_CFLAGS := -std=c11 -Wall -Wextra -Werror -g -O2 -fno-omit-frame-pointer \
   -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -Ifirmware/src -Itests/fuzz
@@ -35,13 +37,13 @@ ASAN_CTEST_EXCLUDE := ^sim\.test_sim_realtime$$
 
 .PHONY: fuzz fuzz-short fuzz-build fuzz-seeds fuzz-toolchain asan-test
 
-# clang links libFuzzer only with its runtime package (Debian: libclang-rt-14-dev, which
-# clang merely recommends): say so instead of failing with a linker error.
+# clang links libFuzzer only with its runtime package (Debian: libclang-rt-dev, which clang merely
+# recommends; APT_PKGS has it): say so instead of failing with a linker error.
 fuzz-toolchain: deps
 	@mkdir -p $(FUZZ_DIR)
 	@printf 'int LLVMFuzzerTestOneInput(const unsigned char *d, unsigned long n) { (void)d; return (int)(n & 0); }\n' \
 	  | $(FUZZ_CC) -x c -fsanitize=fuzzer,address,undefined - -o $(FUZZ_DIR)/.toolchain-check 2>/dev/null \
-	  || { echo "error: $(FUZZ_CC) cannot link -fsanitize=fuzzer; install libclang-rt-14-dev" >&2; exit 1; }
+	  || { echo "error: $(FUZZ_CC) cannot link -fsanitize=fuzzer: install libFuzzer's runtime (make deps installs libclang-rt-dev)" >&2; exit 1; }
 
 $(FUZZ_DIR)/fuzz_modbus: tests/fuzz/fuzz_modbus.c $(FUZZ_DEPS) | fuzz-toolchain
 	$(FUZZ_CC) $(FUZZ_CFLAGS) $(FUZZ_MODBUS_SRC) -o $@
@@ -58,7 +60,7 @@ fuzz-build: $(FUZZ_DIR)/fuzz_modbus $(FUZZ_DIR)/fuzz_host_cmd
 fuzz-seeds: $(FUZZ_DIR)/seeds/.stamp
 
 fuzz: setup fuzz-build fuzz-seeds
-	$(PY) tests/fuzz/run_fuzz.py --runs $(FUZZ_RUNS) --json bench/fuzz.json
+	$(PY) tests/fuzz/run_fuzz.py --runs $(FUZZ_RUNS) --max-seconds $(FUZZ_MAX_S) --json bench/fuzz.json
 
 fuzz-short: setup fuzz-build fuzz-seeds
 	$(PY) tests/fuzz/run_fuzz.py --seconds $(FUZZ_SHORT_S)

@@ -78,6 +78,9 @@ def main() -> int:
     g = ap.add_mutually_exclusive_group(required=True)
     g.add_argument("--runs", type=int, help="executions per target (long run)")
     g.add_argument("--seconds", type=int, help="seconds per target (short run)")
+    ap.add_argument(
+        "--max-seconds", type=int, default=1800, help="with --runs: stop a target after this (SHORT)"
+    )
     ap.add_argument("--json", type=Path, help="write {target: {executions, seconds, exec_per_s, crashes}}")
     ap.add_argument("--build", type=Path, default=ROOT / "build")
     ap.add_argument("targets", nargs="*", help=f"some of {', '.join(TARGETS)} (default: all)")
@@ -85,7 +88,11 @@ def main() -> int:
     unknown = set(args.targets) - set(TARGETS)
     if unknown:
         ap.error(f"unknown target(s): {', '.join(sorted(unknown))}")
-    limit = [f"-runs={args.runs}"] if args.runs else [f"-max_total_time={args.seconds}"]
+    # A long run is bounded in time as well: a target slowed down (a regression) ends SHORT, not never.
+    if args.runs:
+        limit = [f"-runs={args.runs}", f"-max_total_time={args.max_seconds}"]
+    else:
+        limit = [f"-max_total_time={args.seconds}"]
     results: dict[str, dict[str, float | int]] = {}
     failed = False
     for name in args.targets or TARGETS:
@@ -101,8 +108,17 @@ def main() -> int:
         )
     if args.json:
         args.json.write_text(json.dumps(results, indent=2) + "\n")
-    if failed:
-        print("fuzz: FAILED (crash inputs in build/fuzz/artifacts/<target>/)", file=sys.stderr)
+    crashed = [n for n, r in results.items() if r["crashes"]]
+    short = [n for n, r in results.items() if args.runs is not None and r["executions"] < args.runs]
+    if crashed:
+        where = "inputs in build/fuzz/artifacts/<target>/"
+        print(f"fuzz: FAILED: {', '.join(crashed)} crashed ({where})", file=sys.stderr)
+    if short:
+        print(
+            f"fuzz: FAILED: {', '.join(short)} did not reach {args.runs} executions in {args.max_seconds} s "
+            "(slower than it was? raise FUZZ_MAX_S to finish)",
+            file=sys.stderr,
+        )
     return 1 if failed else 0
 
 

@@ -139,9 +139,9 @@ class EpisodeWriter:
             return
         rec = np.zeros(len(samples), ENC_DTYPE)
         for i, s in enumerate(samples):
-            stuck = getattr(s, "stuck", None)
-            status = s.status if stuck is None else s.status | (stuck.astype(np.uint8) * STATUS_HOST_STUCK)
-            rec[i] = (s.t_host, s.t_mcu_us, s.seq, s.raw, s.age_us, status)
+            rec[i] = (s.t_host, s.t_mcu_us, s.seq, s.raw, s.age_us, s.status)
+            if s.stuck is not None:
+                rec["status"][i, s.stuck] |= STATUS_HOST_STUCK
         self.add_encoder_records(rec)
 
     def add_encoder_records(self, rec: np.ndarray) -> None:

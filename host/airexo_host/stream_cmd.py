@@ -146,6 +146,10 @@ def sample_json(s: Any) -> str:
     )
 
 
+def _slot_name(i: int) -> str:
+    return ("L" if i < 8 else "R") + str(i % 8 + 1)
+
+
 def _status_line(reader: Any, elapsed: float) -> str:
     from . import protocol as P
 
@@ -157,7 +161,7 @@ def _status_line(reader: Any, elapsed: float) -> str:
         for i in range(P.NUM_ENCODERS):
             st = int(s.status[i])
             if P.Status.TIMEOUT <= st <= P.Status.TRUNCATED:
-                faulty.append(("L" if i < 8 else "R") + str(i % 8 + 1))
+                faulty.append(_slot_name(i))
             if st == P.Status.OK:
                 cells.append(f"{deg[i]:6.1f}")
             else:  # never show a stale or faulty reading as an angle
@@ -165,12 +169,8 @@ def _status_line(reader: Any, elapsed: float) -> str:
     left = " ".join(cells[:8]) if cells else ""
     right = " ".join(cells[8:]) if cells else ""
     bad = f"{len(faulty)} {','.join(faulty)}" if faulty else "0"
-    if getattr(reader, "lost", False):
-        stall = " LINK LOST"
-    else:
-        stall = " STALLED" if reader.stalled else ""
-    stuck = getattr(reader, "stuck", None)  # stream.py's stuck-encoder flags, where it has them
-    names = [] if stuck is None else [f"{'L' if i < 8 else 'R'}{i % 8 + 1}" for i, x in enumerate(stuck) if x]
+    stall = " LINK LOST" if reader.lost else (" STALLED" if reader.stalled else "")
+    names = [_slot_name(i) for i, x in enumerate(reader.stuck) if x]
     stuck_txt = f"  stuck {','.join(names)}" if names else ""
     return (
         f"{elapsed:6.1f}s {reader.rate_hz:7.1f} Hz  drop {reader.dropped}  crc {reader.crc_errors}  "

@@ -31,6 +31,8 @@ if TYPE_CHECKING:
 
 PERIODS_KEEP = 60_000  # 2 min at 500 Hz
 FAULT_STATUSES = frozenset(range(2, 9))  # TIMEOUT..TRUNCATED and DISABLED (airexo_proto.h)
+_NOT_STUCK = np.zeros(16, bool)
+_NOT_STUCK.flags.writeable = False
 
 
 class TeleopError(RuntimeError):
@@ -74,7 +76,7 @@ class EncoderState:
         self.deg = np.zeros(16)
         self.t_ok = np.full(16, -np.inf)
         self.status = np.full(16, 8, np.uint8)  # DISABLED until heard from
-        self.stuck = np.zeros(16, bool)  # the stream's stuck-encoder verdict on the latest sample
+        self.stuck = _NOT_STUCK  # the stream's stuck-encoder verdict on the latest sample
         self.last_sample: Any = None
 
     def update(self, samples: list[Any], now: float) -> None:
@@ -83,8 +85,8 @@ class EncoderState:
             self.deg[ok] = s.raw[ok].astype(np.float64) * RAW_TO_DEG
             self.t_ok[ok] = now
             self.status = np.asarray(s.status, np.uint8).copy()
-            stuck = getattr(s, "stuck", None)
-            self.stuck = np.zeros(16, bool) if stuck is None else np.asarray(stuck, bool).copy()
+            # the detector hands each sample its own (or a shared read-only) array: no copy needed
+            self.stuck = _NOT_STUCK if s.stuck is None else s.stuck
             self.last_sample = s
 
 

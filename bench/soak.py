@@ -116,13 +116,17 @@ def unwrap_u32(x: np.ndarray) -> np.ndarray:
 
 
 def analyse(truth_path: Path, host: dict[str, Any], stuck_after_s: float) -> dict[str, Any]:
+    # Columns by name, as hil_sim/README.md ("Truth") asks of readers.
+    with open(truth_path) as f:
+        head = f.readline().strip().split(",")
     tr = np.loadtxt(truth_path, delimiter=",", skiprows=1, dtype=np.int64, ndmin=2)
+    col = {name: i for i, name in enumerate(head)}
     n = len(tr)
-    t_seq = tr[:, 0]
-    t_true = unwrap_u32(tr[:, 1])
-    truth = tr[:, 2 : 2 + SLOTS]
-    mask = tr[:, 2 + SLOTS : 2 + 2 * SLOTS]
-    link = tr[:, 2 + 2 * SLOTS]
+    t_seq = tr[:, col["seq"]]
+    t_true = unwrap_u32(tr[:, col["t_us"]])
+    truth = tr[:, [col[f"truth{k}"] for k in range(SLOTS)]]
+    mask = tr[:, [col[f"mask{k}"] for k in range(SLOTS)]]
+    link = tr[:, col["link"]]
     assert np.all(np.diff(t_seq) == 1), "the sim's counted samples have no seq gaps in virtual time"
 
     # Join the host's samples to the truth rows by seq; samples before the sim's first counted one

@@ -3,7 +3,7 @@
     python tests/fuzz/make_seeds.py OUT_DIR   ->  OUT_DIR/{modbus,host_cmd,frame_decoder}/seed-*
 
 Input formats are described at the top of each target (tests/fuzz/fuzz_*.c, fuzz_frame_decoder.py).
-Standard library only: it runs before anything else of the host is needed.
+Runs with the project's .venv (COBS from the `cobs` package, as the host uses it).
 """
 
 from __future__ import annotations
@@ -11,6 +11,8 @@ from __future__ import annotations
 import sys
 import zlib
 from pathlib import Path
+
+from cobs import cobs
 
 VECTORS = Path(__file__).resolve().parents[1] / "vectors" / "protocol_v1.txt"
 HOST_TYPES = {
@@ -40,18 +42,6 @@ def read_vectors(path: Path = VECTORS) -> list[dict[str, str]]:
         elif cur is not None:
             cur[key] = value
     return vectors
-
-
-def cobs_decode(data: bytes) -> bytes:
-    out = bytearray()
-    i = 0
-    while i < len(data):
-        code = data[i]
-        out += data[i + 1 : i + code]
-        i += code
-        if code < 0xFF and i < len(data):
-            out.append(0)
-    return bytes(out)
 
 
 def record(kind: int, data: bytes) -> bytes:
@@ -92,7 +82,10 @@ def host_cmd_seeds(vectors: list[dict[str, str]]) -> dict[str, bytes]:
     seeds: dict[str, bytes] = {}
     for name, wire in {**wires, **invalid}.items():
         seeds[name] = b"\x00" + record(0, wire)
-        body = cobs_decode(wire[:-1])
+        try:
+            body = cobs.decode(wire[:-1])
+        except cobs.DecodeError:
+            continue  # an invalid vector with bad COBS: no body to re-seed from
         if len(body) >= 6 and zlib.crc32(body) == 0x2144DF1C:
             # the same command as a body (kind 3: version and CRC added by the harness)
             seeds[f"{name}_body"] = b"\x00" + record(3, body[1:-4])

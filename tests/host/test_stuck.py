@@ -162,7 +162,7 @@ def test_stream_flags_a_frozen_sim_encoder_with_the_cli_threshold() -> None:
     (and only it) in the summary a user reads."""
     r = _host(
         "stream", "--seconds", "3", "--summary-json", "--stuck-after-s", "0.5",
-        "--sim-faults", "stuck@2=0.02,stuck_s=2",
+        "--sim-faults", "stuck@2=0.2,stuck_s=2",  # an episode starts within the first ~0.1 s
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout.splitlines()[-1])

@@ -169,7 +169,9 @@ def _teleop(robot: Any, cal_map: Any, enc: np.ndarray, t_start: float, t_end: fl
     clock = SimpleNamespace(now=t_start)
     tick = lambda: clock.now  # noqa: E731
     samples = [
-        SimpleNamespace(raw=r["raw"], status=r["status"], t_host=r["t_host"], seq=r["seq"]) for r in enc
+        # Sample's fields the teleop cycle reads (stuck: the stream's verdict, none in a recording)
+        SimpleNamespace(raw=r["raw"], status=r["status"], t_host=r["t_host"], seq=r["seq"], stuck=None)
+        for r in enc
     ]
     times = enc["t_host"]
     i = int(np.searchsorted(times, t_start - 0.05))

@@ -73,7 +73,8 @@ def test_every_screw_of_the_module_bites_and_stays_in_its_hole():
         for sc in pm.screws:
             assert C.screw_problems(sc, stack) == [], (pm.name, sc.where)
             n += 1
-    assert n >= 25
+    # pivot lower and upper plates, encoder face, two rims, hub flange, hub clamp: the guide's step 2
+    assert n == 4 + 4 + 3 + 5 + 5 + 2 + 1
 
 
 def test_a_screw_too_long_for_its_hole_is_caught():
@@ -192,6 +193,62 @@ def test_the_holding_hand_carries_part_of_the_arm(light_exo, monkeypatch):
     monkeypatch.setattr(L, "hand_force", lambda *a: np.zeros(3))  # the hand lets go: a cantilever
     free_loads = L.joint_loads(exo, mass, qs)
     assert held[0].bend_nm < free_loads[0].bend_nm
+
+
+def test_every_plate_a_screw_pulls_on_is_in_the_load_case(report):
+    """Flange plates at both ends of every linkage, and both faces of every module, carry a stress row."""
+    elements = [r["element"] for r in report["stresses"]]
+    for k in range(8):
+        for end in ("start", "end"):
+            assert any(e.startswith(f"link_{k} {end} flange plate (") for e in elements), (k, end)
+    for name in [f"joint {i}" for i in range(1, 8)] + ["gripper joint"]:
+        assert f"{name}: pre case floor ({P.PRE_FLOOR_T} mm) between flange inserts and case wall" in elements
+        cap = S.POST_FACE_Z - S.POST_RIM_Z
+        assert f"{name}: cap ({cap} mm) between flange inserts and case wall" in elements
+
+
+@pytest.fixture(scope="module")
+def sized_exo():
+    from airexo_host.cad import assembly as A
+
+    return A.build("rizon4", limit=False)
+
+
+def test_a_flange_plate_too_thin_for_its_moment_is_caught(sized_exo):
+    from airexo_host.cad import loads as L
+
+    # the strip between a screw and the root cone, a cantilever: 6 F a / (b t^2), b = seat + 2 a
+    assert L.plate_strip_stress_mpa(100.0, 6.0, 2.9, 5.0) == pytest.approx(6 * 100 * 6 / (17.8 * 25))
+    exo = sized_exo
+    mass = L.arm_mass(exo)
+    qs = L.sample_poses(exo, 40)
+
+    def flange_rows(e) -> list[dict]:
+        return [r for r in C.stresses(e, mass, qs) if "flange plate" in r["element"]]
+
+    sized = flange_rows(exo)
+    assert max(r["ratio"] for r in sized) <= C.LIMITS["stress_ratio_max"]
+    plates = [ln.flange_t for ln in exo.arm.linkages]
+    assert plates[0] > P.FLANGE_T and min(plates) == P.FLANGE_T  # thick at the shoulder, thin at the wrist
+    # link_0 with the thinnest plate, as every flange was before the plates were sized: caught
+    arm = exo.arm
+    thin_arm = dataclasses.replace(
+        arm, linkages=[dataclasses.replace(arm.linkages[0], flange_t=P.FLANGE_T), *arm.linkages[1:]]
+    )
+    thin = max(flange_rows(dataclasses.replace(exo, arm=thin_arm)), key=lambda r: r["ratio"])
+    assert thin["element"].startswith("link_0") and thin["ratio"] > 1.5 * C.LIMITS["stress_ratio_max"]
+
+
+def test_a_flange_standing_up_on_the_bed_is_held_to_the_across_layer_strength(light_exo):
+    from airexo_host.cad import loads as L
+
+    for ln in light_exo.arm.linkages:
+        start, end = L.flange_strengths(ln)
+        legs = L.leg_strengths(ln)  # a leg lying flat has its end plates standing up
+        if legs[0] == S.PLA_STRENGTH_ALONG_MPA:
+            assert start == S.PLA_STRENGTH_ACROSS_MPA, ln.name
+        if legs[-1] == S.PLA_STRENGTH_ALONG_MPA:
+            assert end == S.PLA_STRENGTH_ACROSS_MPA, ln.name
 
 
 # -- the Rizon 4 build meets the acceptance figures --------------------------------------------------------

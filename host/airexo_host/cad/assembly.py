@@ -56,6 +56,8 @@ class Linkage:
     points: list[np.ndarray]  # rod path in the home frame
     span_mm: float  # distance between the joint origins it carries
     rod_r: float = P.ROD_R  # sized from the load case
+    flange_t: float = P.FLANGE_T  # its flange (and splice) plates' thickness, sized from the load case
+    flared: bool = True  # the rod flares into its flanges over root cones
 
 
 @dataclass
@@ -135,25 +137,28 @@ def _linkage(
     span: float,
     cases: list[np.ndarray],
     rod_r: float = P.ROD_R,
+    flange_t: float = P.FLANGE_T,
 ) -> Linkage:
     (p0, n0, x0), (p3, n3, x3) = start, end
-    pts = P.route(p0, n0, p3, n3, cases, rod_r)
+    pts = P.route(p0, n0, p3, n3, cases, rod_r, flange_t)
     hw0: Counter = Counter()
     hw3: Counter = Counter()
     sc0: list = []
     sc3: list = []
-    plate0, holes0 = P.flange_plate(p0, n0, x0, hw0, sc0)
-    plate3, holes3 = P.flange_plate(p3, n3, x3, hw3, sc3)
+    plate0, holes0 = P.flange_plate(p0, n0, x0, hw0, sc0, flange_t)
+    plate3, holes3 = P.flange_plate(p3, n3, x3, hw3, sc3, flange_t)
     # The rod starts inside each plate so the union is one solid; cones carry it into the flanges.
     rod_pts = [pts[0] + n0 * 1.0, *pts[1:-1], pts[-1] + n3 * 1.0]
-    cones = [P.root_cone(p0, n0, rod_r), P.root_cone(p3, n3, rod_r)] if len(pts) > 2 else []
+    # A straight rod between two facing flanges too close for two cones goes without.
+    flared = len(pts) > 2 or float(np.linalg.norm(p3 - p0)) >= 2 * (flange_t + P.ROOT_LEN + 1.0)
+    cones = [P.root_cone(p0, n0, rod_r, flange_t), P.root_cone(p3, n3, rod_r, flange_t)] if flared else []
     whole = P.fuse_all([plate0, plate3, *P.rod(rod_pts, rod_r), *cones])
     whole = P.cut_all(whole, holes0 + holes3)
     single = PartModel(
         name, P.single_solid(whole, name), hw0 + hw3, "linkages", sc0 + sc3, profile="structural"
     )
     if P.fits_bed(single.solid):
-        return Linkage(name, index, [single], pts, span, rod_r)
+        return Linkage(name, index, [single], pts, span, rod_r, flange_t, flared)
     # Too long for the bed: cut the longest leg in the middle and bolt the halves through splice plates.
     legs = [(float(np.linalg.norm(b - a)), k) for k, (a, b) in enumerate(itertools.pairwise(pts))]
     _, k = max(legs)
@@ -167,7 +172,7 @@ def _linkage(
         plane = Plane(origin=tuple(mid), z_dir=tuple(d * side))
         keep = Solid.make_box(2000, 2000, 2000, plane).translate((plane.x_dir + plane.y_dir) * -1000)
         piece = P.single_solid(whole.intersect(keep), f"{name}{tag}")
-        plate, holes = P.splice_plate(mid, d, side, hw_h, sc_h, rod_r)
+        plate, holes = P.splice_plate(mid, d, side, hw_h, sc_h, rod_r, flange_t)
         piece = P.cut_all(piece.fuse(plate).clean(), holes)
         halves.append(
             PartModel(
@@ -182,23 +187,26 @@ def _linkage(
     for h in halves:
         if not P.fits_bed(h.solid):
             raise RuntimeError(f"{h.name} does not fit the {S.BED_MM} mm bed even after splitting")
-    return Linkage(name, index, halves, pts, span, rod_r)
+    return Linkage(name, index, halves, pts, span, rod_r, flange_t, flared)
 
 
-def _linkage_robust(*args, rod_r: float) -> Linkage:
+def _linkage_robust(*args, rod_r: float, flange_t: float) -> Linkage:
     """OpenCascade's booleans fail on a few exact tangencies of rod, knuckle and cone: the next half
     millimetre of radius (stronger, never weaker) builds."""
     err: Exception | None = None
     for extra in (0.0, 0.5, 1.0, 1.5):
         try:
-            return _linkage(*args, rod_r + extra)
+            return _linkage(*args, rod_r + extra, flange_t)
         except RuntimeError as exc:
             err = exc
     raise RuntimeError(f"{args[0]}: the linkage does not build ({err})")
 
 
-def build_arm(robot: K.Robot, scale: float, rod_radii: list[float] | None = None) -> Arm:
+def build_arm(
+    robot: K.Robot, scale: float, rod_radii: list[float] | None = None, flange_ts: list[float] | None = None
+) -> Arm:
     radii = rod_radii or [P.ROD_R] * (robot.dof + 1)
+    plates = flange_ts or [P.FLANGE_T] * (robot.dof + 1)
     origins = [mm_origin(j, scale) for j in robot.joints] + [K.flange_origin(robot, scale * 1000.0)]
     modules = _module_frames(robot, origins)
     links = []
@@ -207,7 +215,8 @@ def build_arm(robot: K.Robot, scale: float, rod_radii: list[float] | None = None
     m1 = origins[0] @ modules[0].placement
     start = (np.zeros(3), np.array([0, 0, 1.0]), np.array([1.0, 0, 0]))
     span0 = float(np.linalg.norm(origins[0][:3, 3]))
-    links.append(_linkage_robust("link_0", 0, start, _face(m1, S.PRE_FACE_Z), span0, [m1], rod_r=radii[0]))
+    end0 = _face(m1, S.PRE_FACE_Z)
+    links.append(_linkage_robust("link_0", 0, start, end0, span0, [m1], rod_r=radii[0], flange_t=plates[0]))
     for i in range(1, n + 1):
         mi = modules[i - 1].placement
         start = _face(mi, S.POST_FACE_Z)
@@ -219,7 +228,9 @@ def build_arm(robot: K.Robot, scale: float, rod_radii: list[float] | None = None
             f = origins[n]
             end = (f[:3, 3], -f[:3, 2], f[:3, 0])
         span = float(np.linalg.norm(origins[i][:3, 3]))
-        links.append(_linkage_robust(f"link_{i}", i, start, end, span, cases, rod_r=radii[i]))
+        links.append(
+            _linkage_robust(f"link_{i}", i, start, end, span, cases, rod_r=radii[i], flange_t=plates[i])
+        )
     return Arm(robot, scale, origins, modules, links)
 
 
@@ -505,10 +516,11 @@ def build(
     )
     if size:  # the linkages' own mass changes their moments: size twice
         for _ in range(2):
-            radii = loads.size_linkages(exo)
-            if radii == [ln.rod_r for ln in exo.arm.linkages]:
+            radii, plates = loads.size_linkages(exo)
+            built = [(ln.rod_r, ln.flange_t) for ln in exo.arm.linkages]
+            if list(zip(radii, plates, strict=True)) == built:
                 break
-            exo.arm = build_arm(r, scale, radii)
+            exo.arm = build_arm(r, scale, radii, plates)
     from .generate import limit_to_collision_free
 
     if not limit:

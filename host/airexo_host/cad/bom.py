@@ -7,6 +7,14 @@ import io
 from collections import Counter
 from dataclasses import dataclass
 
+from . import parts as P
+
+
+def _angles(degs) -> str:
+    """A hole pattern as the drawing gives it: angles from the module's 0 deg notch (both plates)."""
+    return f"{len(degs)} holes at " + "/".join(f"{d:g}" for d in degs) + " deg"
+
+
 # item -> (description with a maker part number or a spec anyone can search for, unit, unit price USD).
 # Prices: typical 2024 retail from online electronics/hardware sellers; below one pack priced per piece.
 # Datasheet figures these parts are chosen by: docs/references.md ("Encoder", "Parts").
@@ -19,8 +27,8 @@ CATALOGUE: dict[str, tuple[str, str, float]] = {
     ),
     "damping_pivot": (
         "Friction pivot (damping rotating shaft), two steel plates 30 mm dia. x 2.5 mm, 8 mm bore, holding "
-        "torque ~0.3 N m, lower plate 6 x M3 and upper plate 5 x M3 tapped on a 24 mm circle (no maker part "
-        "number: order to this drawing)",
+        f"torque ~0.3 N m, M3 tapped on a 24 mm circle: lower plate {_angles(P.PIVOT_LOWER_ANGLES)}, upper "
+        f"plate {_angles(P.PIVOT_UPPER_ANGLES)} (no maker part number: order to this drawing)",
         "pc",
         1.50,
     ),

@@ -374,6 +374,7 @@ def stresses(exo: A.Exo, mass: L.ArmMass, qs: np.ndarray) -> list[dict]:
     orientation gives), module walls, pivot screws, flange and rim inserts, the limiter's tooth."""
     rows = []
     lm = L.linkage_moments(exo, mass, qs)
+    fl_r = S.FLANGE_PCD / 2
     for ln in exo.arm.linkages:
         strengths = L.leg_strengths(ln)
         for k, ((bend, tors), st) in enumerate(zip(lm[ln.name], strengths, strict=True)):
@@ -385,6 +386,33 @@ def stresses(exo: A.Exo, mass: L.ArmMass, qs: np.ndarray) -> list[dict]:
                     "strength_mpa": st,
                     "bending_nm": bend,
                     "torsion_nm": tors,
+                }
+            )
+        # Each flange plate bends between its screws and the rod's root cone.
+        ends = zip(("start", "end"), (lm[ln.name][0], lm[ln.name][-1]), L.flange_strengths(ln), strict=True)
+        span = P.flange_span_mm(ln.rod_r, ln.flared)
+        for end, (bend, _), st in ends:
+            f = L.bolt_group_force(bend, P.FLANGE_ANGLES, fl_r)
+            rows.append(
+                {
+                    "element": f"{ln.name} {end} flange plate ({ln.flange_t} mm) between screws and root",
+                    "stress_mpa": L.plate_strip_stress_mpa(f, span, S.M3_HEAD_R, ln.flange_t),
+                    "strength_mpa": st,
+                    "bending_nm": bend,
+                    "force_n": f,
+                }
+            )
+        if len(ln.pieces) > 1:  # the splice plates on the longest leg (assembly: where it is cut)
+            bend = lm[ln.name][L.splice_leg(ln)][0]
+            pcd_r = P.splice_pcd_r(ln.rod_r)
+            f = L.bolt_group_force(bend, [a + 45 for a in P.FLANGE_ANGLES], pcd_r)
+            rows.append(
+                {
+                    "element": f"{ln.name} splice plates ({ln.flange_t} mm) between bolts and rod",
+                    "stress_mpa": L.plate_strip_stress_mpa(f, pcd_r - ln.rod_r, S.M3_HEAD_R, ln.flange_t),
+                    "strength_mpa": S.PLA_STRENGTH_ACROSS_MPA,  # standing up: the cut leg lies flat
+                    "bending_nm": bend,
+                    "force_n": f,
                 }
             )
     jl = L.joint_loads(exo, mass, qs)
@@ -442,6 +470,18 @@ def stresses(exo: A.Exo, mass: L.ArmMass, qs: np.ndarray) -> list[dict]:
                 "unit": "N",
             }
         )
+        # The module's faces: each flange insert pulls on the face plate, held by the case wall; the pre case
+        # prints floor down and the cap face down, so both bend along their layers.
+        span = S.CASE_R - S.WALL - (fl_r + S.M3_INSERT_R)
+        for face, t in (("pre case floor", P.PRE_FLOOR_T), ("cap", S.POST_FACE_Z - S.POST_RIM_Z)):
+            rows.append(
+                {
+                    "element": f"{name}: {face} ({t} mm) between flange inserts and case wall",
+                    "stress_mpa": L.plate_strip_stress_mpa(f_fl, span, S.M3_INSERT_R, t),
+                    "strength_mpa": S.PLA_STRENGTH_ALONG_MPA,
+                    "force_n": f_fl,
+                }
+            )
         # The tooth (a steel pin in the post floor) stops the joint against what gravity pushes into the
         # stop; the PLA round it bears the contact, peaking at the hole's mouth (p = F/(d L) + 6 F a/(d L^2)).
         f_t = stops[i - 1] * 1000 / S.BALL_RING_R
@@ -538,6 +578,7 @@ def check_model(name: str, scale: float | None = None, poses: int = 200, walls: 
             for j in L.joint_loads(exo, mass, qs)
         ],
         "rod_radius_mm": {ln.name: ln.rod_r for ln in exo.arm.linkages},
+        "flange_plate_mm": {ln.name: ln.flange_t for ln in exo.arm.linkages},
         **reach,
         "stl_all_fit_bed": all(p["fits_bed"] for p in manifest["parts"]),
         "plates": len(manifest["plates"]),

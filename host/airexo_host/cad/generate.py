@@ -738,6 +738,7 @@ def generate(
                 "index": ln.index,
                 "span_mm": round(ln.span_mm, 3),
                 "rod_radius_mm": ln.rod_r,
+                "flange_plate_mm": ln.flange_t,
                 "pieces": [pc.name for pc in ln.pieces],
             }
             for ln in exo.arm.linkages

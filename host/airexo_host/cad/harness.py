@@ -102,8 +102,6 @@ def connector_point(frame: np.ndarray) -> np.ndarray:
 
 def segments(exo: A.Exo) -> list[Segment]:
     """One arm's daisy chain, board to gripper, each cable measured along the model at the zero pose."""
-    from .parts import FLANGE_T
-
     arm = exo.arm
     n = exo.robot.dof
     base = A.arm_base_frame("left", exo.placement)
@@ -127,7 +125,7 @@ def segments(exo: A.Exo) -> list[Segment]:
         lo, hi = arm.modules[i - 1].joint_range_deg()
         slack = SLACK_R * math.radians(min(hi - lo, 360.0)) / 1000
         name = f"J{i} -> {'gripper' if i == n else f'J{i + 1}'}"
-        out.append(Segment(name, _polyline(path) / 1000 + FLANGE_T / 1000, slack))
+        out.append(Segment(name, _polyline(path) / 1000 + ln.flange_t / 1000, slack))
     return out
 
 

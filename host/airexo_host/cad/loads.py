@@ -13,6 +13,7 @@ carries the weight beyond it less that lift's moment. The limiter's stops are lo
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 
@@ -347,8 +348,8 @@ def rod_radius(bend_nm: float, tors_nm: float, strength_mpa: float, profile: str
     return r
 
 
-def leg_strengths(ln) -> list[float]:
-    """Per rod leg of a linkage, the PLA strength its print orientation gives it (linkage_orientation)."""
+def _print_orientation(ln):
+    """How the linkage's largest piece lies on the bed (printing.linkage_orientation), and its legs."""
     from . import printing
     from .mesh import to_mesh
 
@@ -356,7 +357,12 @@ def leg_strengths(ln) -> list[float]:
     verts = to_mesh(piece.solid, 0.5, 0.5).vertices
     legs = list(zip(ln.points[:-1], ln.points[1:], strict=True))
     normals = [-(legs[0][1] - legs[0][0]) / np.linalg.norm(legs[0][1] - legs[0][0])]
-    orient = printing.linkage_orientation(verts, legs, normals)
+    return printing.linkage_orientation(verts, legs, normals), legs
+
+
+def leg_strengths(ln) -> list[float]:
+    """Per rod leg of a linkage, the PLA strength its print orientation gives it (linkage_orientation)."""
+    orient, legs = _print_orientation(ln)
     flat = iter(orient.flat_legs)
     out = []
     for a, b in legs:
@@ -365,19 +371,73 @@ def leg_strengths(ln) -> list[float]:
     return out
 
 
-def size_linkages(exo: A.Exo, poses: int = 300) -> list[float]:
-    """Rod radius per linkage so that its worst stress stays within the limit (a third) of the strength
-    its print orientation gives each leg."""
+def flange_strengths(ln) -> tuple[float, float]:
+    """The PLA strength of a linkage's (start, end) flange plate in bending: along the layers only when the
+    plate lies within FLAT_DEG of the bed plane in its print orientation. A flange standing up bends across
+    its layers somewhere round its screw circle; a linkage printed in pieces is taken as standing up."""
+    from .printing import FLAT_DEG
+
+    orient, legs = _print_orientation(ln)
+    out = []
+    for a, b in (legs[0], legs[-1]):
+        n = (b - a) / max(float(np.linalg.norm(b - a)), 1e-9)  # a flange's plate is normal to its leg
+        flat = abs(float((orient.rot @ n)[2])) >= math.cos(math.radians(FLAT_DEG)) and len(ln.pieces) == 1
+        out.append(S.PLA_STRENGTH_ALONG_MPA if flat else S.PLA_STRENGTH_ACROSS_MPA)
+    return out[0], out[1]
+
+
+def plate_strip_stress_mpa(force_n: float, span_mm: float, seat_r_mm: float, t_mm: float) -> float:
+    """Bending stress where a screw pulls on a printed plate held a span away (a flange's root cone, a
+    case wall): the strip from the screw to the support as a cantilever, as wide as the screw's seat plus
+    the span each side (the load spreads at 45 deg): sigma = 6 F a / (b t^2)."""
+    width = 2 * seat_r_mm + 2 * span_mm
+    return 6 * force_n * span_mm / (width * t_mm**2)
+
+
+def plate_thickness(pulls: list[tuple[float, float, float]]) -> float:
+    """Thinnest plate (0.5 mm steps from parts.FLANGE_T) that keeps the strip under every (screw force N,
+    span mm, strength MPa) within the sizing ratio (plate_strip_stress_mpa). Only thicknesses that take stock
+    screw lengths both as a flange and as a splice plate are tried (a linkage is split only once it is
+    built); where none is enough, the thickest, and the checks report the stress."""
+    from .parts import FLANGE_T, plate_takes_stock_screws
+
+    steps = [float(t) for t in np.arange(FLANGE_T, 20.0, 0.5) if plate_takes_stock_screws(float(t))]
+    for t in steps:
+        if all(plate_strip_stress_mpa(f, a, S.M3_HEAD_R, t) <= SIZING_RATIO * st for f, a, st in pulls):
+            return t
+    return steps[-1]
+
+
+def size_linkages(exo: A.Exo, poses: int = 300) -> tuple[list[float], list[float]]:
+    """Per linkage, the rod radius and the flange plates' thickness that keep its worst stress within the
+    limit (a third) of the strength its print orientation gives each leg and each plate."""
     from .harness import harness
+    from .parts import FLANGE_ANGLES, flange_span_mm, splice_pcd_r
 
     mass = arm_mass(exo, harness(exo)["per_arm_m"])  # the mass the checks load it with, cables included
     lm = linkage_moments(exo, mass, sample_poses(exo, poses))
-    radii = []
+    radii, plates = [], []
     for ln in exo.arm.linkages:
         strengths = leg_strengths(ln)
-        r = max(rod_radius(b, t, s) for (b, t), s in zip(lm[ln.name], strengths, strict=True))
+        legs = lm[ln.name]
+        r = max(rod_radius(b, t, s) for (b, t), s in zip(legs, strengths, strict=True))
         radii.append(r)
-    return radii
+        pulls = [
+            (bolt_group_force(b, FLANGE_ANGLES, S.FLANGE_PCD / 2), flange_span_mm(r, ln.flared), st)
+            for (b, _), st in zip((legs[0], legs[-1]), flange_strengths(ln), strict=True)
+        ]
+        if len(ln.pieces) > 1:  # spliced on its longest leg (assembly._linkage)
+            k = splice_leg(ln)
+            pcd = splice_pcd_r(r)
+            f = bolt_group_force(legs[k][0], [a + 45 for a in FLANGE_ANGLES], pcd)
+            pulls.append((f, pcd - r, S.PLA_STRENGTH_ACROSS_MPA))
+        plates.append(plate_thickness(pulls))
+    return radii, plates
+
+
+def splice_leg(ln) -> int:
+    """The leg a linkage too long for the bed is cut on: its longest (as assembly._linkage picks it)."""
+    return max((float(np.linalg.norm(b - a)), k) for k, (a, b) in enumerate(itertools.pairwise(ln.points)))[1]
 
 
 def stop_loads(exo: A.Exo, mass: ArmMass, samples: int = 150, seed: int = 2) -> list[float]:

@@ -192,8 +192,8 @@ def single_solid(shape, name: str) -> Solid:
 RIM_ANGLES = (50.0, 130.0, 210.0, 270.0, 330.0)  # stop disc -> pre case, cap -> post case
 FLANGE_ANGLES = (30.0, 100.0, 180.0, 260.0, 330.0)  # linkage flanges, gripper, base mounts (0 deg: the notch)
 ENC_ANGLES = (10.0, 130.0, 250.0)  # the encoder's own 3 x 120 deg; its cable exit (CABLE_SLOT_DEG) keys it
-PIVOT_LOWER_ANGLES = (40.0, 100.0, 160.0, 220.0, 280.0, 340.0)  # 30 deg from the encoder's screws
-PIVOT_UPPER_ANGLES = (0.0, 72.0, 144.0, 216.0, 288.0)
+PIVOT_LOWER_ANGLES = (40.0, 100.0, 220.0, 340.0)  # 30 deg from the encoder's screws
+PIVOT_UPPER_ANGLES = (0.0, 72.0, 216.0, 288.0)
 HUB_ANGLES = (252.0, 324.0)  # drive hub flange -> post floor, between two pivot screws, away from its ear
 CABLE_SLOT_DEG = 180.0
 SLOT_W = 12.0
@@ -214,9 +214,10 @@ HUB_SCREW_R = 10.0  # the heads sit on the flange, clear of the hub's body
 EAR_Y = (4.0, 13.0)
 EAR_W = 5.0
 CLAMP_Y = 8.3
-FACE_INSERT_DEPTH = (
-    S.M3_INSERT_LEN + 0.5
-)  # flange inserts in both module faces (1.5 mm of cap floor under them)
+# The pre case's floor rises to 1 mm below the encoder: the incoming flange's inserts pull on it, and it
+# carries them to the case wall as a plate (checks.stresses: the module's faces).
+PRE_FLOOR_T = S.STOP_DISC_Z[0] - S.ENC_LEN - 1.0 - S.PRE_FACE_Z
+FACE_INSERT_DEPTH = S.M3_INSERT_LEN + 0.5  # flange inserts in both module faces (1.5 mm of cap under them)
 
 
 def _notch(z0: float, z1: float, deg: float = 0.0, r: float = NOTCH_R) -> Solid:
@@ -229,14 +230,10 @@ def joint_pre_case() -> PartModel:
     hw: Counter = Counter()
     body = cyl(S.CASE_R, z_floor, z_rim)
     inner_r = S.CASE_R - S.WALL
-    cavity = cyl(inner_r, z_floor + 4, z_rim + 1)
+    cavity = cyl(inner_r, z_floor + PRE_FLOOR_T, z_rim + 1)
     r_rim = S.RIM_SCREW_PCD / 2
     bosses = [cyl(S.BOSS_R, z_floor + 2, z_rim, *polar(r_rim, a)) for a in RIM_ANGLES]
-    # Floor bosses give the flange inserts enough depth; they stop 1 mm below the encoder.
-    floor_bosses = [
-        cyl(4.0, z_floor + 2, z_rim - S.ENC_LEN - 1, *polar(S.FLANGE_PCD / 2, a)) for a in FLANGE_ANGLES
-    ]
-    cup = cut_all(body, [cavity]).fuse(*bosses, *floor_bosses).clean()
+    cup = cut_all(body, [cavity]).fuse(*bosses).clean()
     holes = []
     for a in RIM_ANGLES:
         holes.append(cyl(S.M3_INSERT_R, z_rim - 6, z_rim + 1, *polar(r_rim, a)))
@@ -246,7 +243,8 @@ def joint_pre_case() -> PartModel:
             cyl(S.M3_INSERT_R, z_floor - 1, z_floor + FACE_INSERT_DEPTH, *polar(S.FLANGE_PCD / 2, a))
         )
         hw["insert_m3"] += 1
-    holes.append(cyl(12.0, z_floor - 1, z_floor + 5))  # floor window: lighter, and a second cable route
+    # floor window: lighter, and a second cable route
+    holes.append(cyl(12.0, z_floor - 1, z_floor + PRE_FLOOR_T + 1))
     # Cable exit, open to the rim: the encoder's side-exit cable drops in from above before the disc.
     cx, cy = polar(S.CASE_R - S.WALL / 2, CABLE_SLOT_DEG)
     holes.append(box(cx - 6, cx + 6, cy - SLOT_W / 2, cy + SLOT_W / 2, -32.0, z_rim + 1))
@@ -539,11 +537,19 @@ def ball_solids(seats_deg: Iterable[float]) -> list[Solid]:
 ROD_R = 7.0  # the thinnest rod; each linkage is sized from its load case (loads.rod_radius)
 KNUCKLE_EXTRA = 2.0  # knuckle at each bend: rod radius + this (2 R != a stub leg, or two knuckles touch)
 STUB = 12.0
-FLANGE_T = 5.0
-ROOT_R = 16.0  # the rod flares into each flange over a cone, so the flange face carries the moment
+FLANGE_T = 5.0  # the thinnest flange plate; each linkage's is sized from its load case (loads.size_linkages)
+# The rod flares into each flange over a cone to 1 mm inside the screw heads, so the flange face carries the
+# moment and the plate bends only between the cone and its screws.
+ROOT_R = 18.0
 ROOT_LEN = 10.0
 SPLICE_R = 16.0
 SPLICE_PCD = 24.0
+
+
+def flange_span_mm(rod_r: float, flared: bool = True) -> float:
+    """How far a flange plate reaches from what holds it (its root cone, or the rod where it has none or is
+    thicker) to its screws."""
+    return S.FLANGE_PCD / 2 - (max(ROOT_R, rod_r) if flared else rod_r)
 
 
 def inside_module(points: np.ndarray, frame: np.ndarray, margin: float = 0.0) -> np.ndarray:
@@ -571,6 +577,7 @@ def route(
     n3: np.ndarray,
     modules: Sequence[np.ndarray] = (),
     rod_r: float = ROD_R,
+    flange_t: float = FLANGE_T,
 ) -> list[np.ndarray]:
     """Rod path from one module face (centre p0, outward normal n0) to the next (p3, n3).
 
@@ -578,8 +585,8 @@ def route(
     module's axis first, or across it first, whichever keeps the rod out of the module cases `modules`.
     """
     stub = STUB + 2.0 * (rod_r - ROD_R)  # a thicker rod bends farther out: its knuckle clears the screw heads
-    p1 = p0 + n0 * (FLANGE_T + stub)
-    p2 = p3 + n3 * (FLANGE_T + stub)
+    p1 = p0 + n0 * (flange_t + stub)
+    p2 = p3 + n3 * (flange_t + stub)
     d = p3 - p0
     if np.linalg.norm(d) > 1e-6 and float(d @ n0) / np.linalg.norm(d) > 0.999 and float(n0 @ n3) < -0.999:
         return [p0, p3]  # faces look at each other: one straight rod
@@ -612,9 +619,9 @@ def rod(points: Sequence[np.ndarray], r: float = ROD_R) -> list[Solid]:
     return parts
 
 
-def root_cone(centre: np.ndarray, normal: np.ndarray, r: float) -> Solid:
+def root_cone(centre: np.ndarray, normal: np.ndarray, r: float, flange_t: float = FLANGE_T) -> Solid:
     """Frustum from ROOT_R on a flange's outer face to the rod's radius, ROOT_LEN along the normal."""
-    base = centre + normal * (FLANGE_T - 0.5)
+    base = centre + normal * (flange_t - 0.5)
     plane = Plane(origin=_vec(base), z_dir=_vec(normal))
     if r >= ROOT_R - 1e-3:  # a rod as thick as the root needs no flare (OCC refuses a cone of equal radii)
         return Solid.make_cylinder(r, ROOT_LEN + 0.5, plane)
@@ -622,42 +629,66 @@ def root_cone(centre: np.ndarray, normal: np.ndarray, r: float) -> Solid:
 
 
 def flange_plate(
-    centre: np.ndarray, normal: np.ndarray, x_dir: np.ndarray, hw: Counter, screws: list[Screw] | None = None
+    centre: np.ndarray,
+    normal: np.ndarray,
+    x_dir: np.ndarray,
+    hw: Counter,
+    screws: list[Screw] | None = None,
+    t: float = FLANGE_T,
 ) -> tuple[Solid, list]:
-    """Disc bolted to a module face: clearance holes matching the module's flange inserts, and the 0 deg
-    notch that lines up with the module's."""
-    plate = disc(S.FLANGE_R, centre, normal, FLANGE_T, x_dir)
+    """Disc t thick bolted to a module face: clearance holes matching the module's flange inserts, and the
+    0 deg notch that lines up with the module's."""
+    plate = disc(S.FLANGE_R, centre, normal, t, x_dir)
     y_dir = np.cross(normal, x_dir)
     holes = []
     for a in FLANGE_ANGLES:
         c, s = math.cos(math.radians(a)), math.sin(math.radians(a))
         p = centre + (c * x_dir + s * y_dir) * (S.FLANGE_PCD / 2)
-        holes.append(disc(S.M3_CLEAR_R, p - normal, normal, FLANGE_T + 2))
-        head = p + normal * FLANGE_T
+        holes.append(disc(S.M3_CLEAR_R, p - normal, normal, t + 2))
+        head = p + normal * t
         add_screw(
             screws if screws is not None else [],
             hw,
             head,
             -normal,
-            FLANGE_T,
-            FLANGE_T + FACE_INSERT_DEPTH,
+            t,
+            t + FACE_INSERT_DEPTH,
             "insert",
             "linkage flange -> module face",
         )
-    holes.append(disc(NOTCH_R, centre + x_dir * S.FLANGE_R - normal, normal, FLANGE_T + 2))
+    holes.append(disc(NOTCH_R, centre + x_dir * S.FLANGE_R - normal, normal, t + 2))
     return plate, holes
 
 
+def plate_takes_stock_screws(t: float) -> bool:
+    """Whether a flange plate t thick, and a pair of splice plates, each take a stock M3 length that bites."""
+    try:
+        pick_screw(t, t + FACE_INSERT_DEPTH, "insert", "linkage flange")
+        pick_screw(2 * t, 2 * t + S.M3_NUT_H + 1.0, "nut", "splice plates")
+    except RuntimeError:
+        return False
+    return True
+
+
+def splice_pcd_r(rod_r: float) -> float:
+    """Bolt circle of the splice plates: the bolts pass beside the rod, heads and nuts clear of it (a hole cut
+    into the rod's skin would leave a wall thinner than three perimeters between them)."""
+    return max(SPLICE_PCD / 2, rod_r + S.M3_HEAD_R + 0.3)
+
+
 def splice_plate(
-    centre: np.ndarray, direction: np.ndarray, side: int, hw: Counter, screws: list[Screw] | None = None,
+    centre: np.ndarray,
+    direction: np.ndarray,
+    side: int,
+    hw: Counter,
+    screws: list[Screw] | None = None,
     rod_r: float = ROD_R,
+    t: float = FLANGE_T,
 ) -> tuple[Solid, list]:
     """Half of a bolted joint splitting a rod too long for the bed (side -1 before the cut, +1 after)."""
     n = direction * side
-    # The bolts pass beside the rod, heads and nuts clear of it: a hole cut into the rod's skin would leave
-    # a wall thinner than three perimeters between them.
-    pcd_r = max(SPLICE_PCD / 2, rod_r + S.M3_HEAD_R + 0.3)
-    plate = disc(max(SPLICE_R, pcd_r + S.M3_HEAD_R + S.MIN_WALL_MM), centre, n, FLANGE_T)
+    pcd_r = splice_pcd_r(rod_r)
+    plate = disc(max(SPLICE_R, pcd_r + S.M3_HEAD_R + S.MIN_WALL_MM), centre, n, t)
     x_dir = np.cross(direction, [0, 0, 1.0])
     if np.linalg.norm(x_dir) < 1e-6:
         x_dir = np.cross(direction, [1.0, 0, 0])
@@ -667,7 +698,7 @@ def splice_plate(
     for a in FLANGE_ANGLES:
         c, s = math.cos(math.radians(a + 45)), math.sin(math.radians(a + 45))
         p = centre + (c * x_dir + s * y_dir) * pcd_r
-        holes.append(disc(S.M3_CLEAR_R, p - n, n, FLANGE_T + 2))
+        holes.append(disc(S.M3_CLEAR_R, p - n, n, t + 2))
     if side > 0:  # one bolt + nut per hole, counted once per joint
         for a in FLANGE_ANGLES:
             c, s = math.cos(math.radians(a + 45)), math.sin(math.radians(a + 45))
@@ -675,10 +706,10 @@ def splice_plate(
             add_screw(
                 screws if screws is not None else [],
                 hw,
-                p + n * FLANGE_T,
+                p + n * t,
                 -n,
-                2 * FLANGE_T,
-                2 * FLANGE_T + S.M3_NUT_H + 1.0,
+                2 * t,
+                2 * t + S.M3_NUT_H + 1.0,
                 "nut",
                 "splice plates",
             )

@@ -25,8 +25,8 @@ POST_FLOOR_Z = (0.5, 10.0)  # limiter upper layer = floor of the post-joint (0.5
 POST_RIM_Z = 20.0  # the cap sits on the rim
 POST_FACE_Z = 26.0  # top of the cap: outgoing linkage bolts here
 BOSS_R = 3.5  # screw bosses inside the walls
-RIM_SCREW_PCD = 58.0  # stop disc -> pre case and cap -> post case, 3 x M3, between two ball seats
-FLANGE_PCD = 44.0  # linkage flanges, 5 x M3 into heat-set inserts
+RIM_SCREW_PCD = 58.0  # stop disc -> pre case and cap -> post case, M3 (parts.RIM_ANGLES) between ball seats
+FLANGE_PCD = 44.0  # linkage flanges, M3 into heat-set inserts (parts.FLANGE_ANGLES)
 FLANGE_R = 26.0
 
 # Encoder (docs/references.md, "Encoder"): 38 mm class single-turn RS-485 absolute encoder, 12 bit.
@@ -51,7 +51,7 @@ PIVOT_R = 15.0
 PIVOT_BORE_R = 4.0
 PIVOT_Z = (-3.0, 3.0)
 PIVOT_PLATE_T = 2.5
-PIVOT_SCREW_PCD = 24.0  # 6 x M3 tapped per plate
+PIVOT_SCREW_PCD = 24.0  # M3 tapped in each plate (parts.PIVOT_LOWER_ANGLES, PIVOT_UPPER_ANGLES)
 PIVOT_MASS_G = 28.0
 PIVOT_FRICTION_NM = 0.3  # holding torque the pivot is set to (its spec range, docs/references.md "Parts")
 
@@ -124,9 +124,9 @@ class PrintProfile:
 
 PROFILES = {
     "module": PrintProfile("module", 0.2, 3, 4, 0.20),
-    "structural": PrintProfile(
-        "structural", 0.2, 6, 6, 0.15
-    ),  # linkages: a thick-walled tube carries the load
+    # linkages: the perimeters carry the load as a tube; a wider rod with fewer perimeters and little infill
+    # is lighter for the same bending strength (loads.rod_radius sizes each rod for its own profile)
+    "structural": PrintProfile("structural", 0.2, 4, 6, 0.10),
     "light": PrintProfile("light", 0.24, 3, 4, 0.15),  # camera mount
     "base": PrintProfile("base", 0.24, 3, 4, 0.15),
 }

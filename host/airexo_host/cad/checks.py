@@ -370,8 +370,9 @@ def handle_error_mm(exo: A.Exo, per_joint_rad: list[float], qs: np.ndarray) -> f
 
 
 def stresses(exo: A.Exo, mass: L.ArmMass, qs: np.ndarray) -> list[dict]:
-    """Worst stress / strength in every printed load path: rods per leg (with the strength their print
-    orientation gives), module walls, pivot screws, flange and rim inserts, the limiter's tooth."""
+    """Worst stress / strength in every printed load path: rods per leg and flange and splice plates (with
+    the strength their print orientation gives), module walls and faces, pivot screws, flange and rim
+    inserts, the limiter's tooth."""
     rows = []
     lm = L.linkage_moments(exo, mass, qs)
     fl_r = S.FLANGE_PCD / 2

@@ -243,8 +243,7 @@ def test_a_flange_standing_up_on_the_bed_is_held_to_the_across_layer_strength(li
     from airexo_host.cad import loads as L
 
     for ln in light_exo.arm.linkages:
-        start, end = L.flange_strengths(ln)
-        legs = L.leg_strengths(ln)  # a leg lying flat has its end plates standing up
+        legs, (start, end) = L.print_strengths(ln)  # a leg lying flat has its end plates standing up
         if legs[0] == S.PLA_STRENGTH_ALONG_MPA:
             assert start == S.PLA_STRENGTH_ACROSS_MPA, ln.name
         if legs[-1] == S.PLA_STRENGTH_ALONG_MPA:

@@ -377,7 +377,7 @@ def stresses(exo: A.Exo, mass: L.ArmMass, qs: np.ndarray) -> list[dict]:
     lm = L.linkage_moments(exo, mass, qs)
     fl_r = S.FLANGE_PCD / 2
     for ln in exo.arm.linkages:
-        strengths = L.leg_strengths(ln)
+        strengths, flanges = L.print_strengths(ln)
         for k, ((bend, tors), st) in enumerate(zip(lm[ln.name], strengths, strict=True)):
             sig = L.rod_stress_mpa(bend, tors, ln.rod_r, "structural")
             rows.append(
@@ -390,7 +390,7 @@ def stresses(exo: A.Exo, mass: L.ArmMass, qs: np.ndarray) -> list[dict]:
                 }
             )
         # Each flange plate bends between its screws and the rod's root cone.
-        ends = zip(("start", "end"), (lm[ln.name][0], lm[ln.name][-1]), L.flange_strengths(ln), strict=True)
+        ends = zip(("start", "end"), (lm[ln.name][0], lm[ln.name][-1]), flanges, strict=True)
         span = P.flange_span_mm(ln.rod_r, ln.flared)
         for end, (bend, _), st in ends:
             f = L.bolt_group_force(bend, P.FLANGE_ANGLES, fl_r)

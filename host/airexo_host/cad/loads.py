@@ -348,8 +348,13 @@ def rod_radius(bend_nm: float, tors_nm: float, strength_mpa: float, profile: str
     return r
 
 
-def _print_orientation(ln):
-    """How the linkage's largest piece lies on the bed (printing.linkage_orientation), and its legs."""
+def print_strengths(ln) -> tuple[list[float], tuple[float, float]]:
+    """The PLA strength a linkage's print orientation (printing.linkage_orientation, of its largest piece)
+    gives each rod leg, and its (start, end) flange plates in bending.
+
+    A leg lying within FLAT_DEG of the bed has its layers along it. A flange plate bends along its layers only
+    when it lies within FLAT_DEG of the bed plane: one standing up bends across them somewhere round its
+    screw circle, and a linkage printed in pieces is taken as standing up."""
     from . import printing
     from .mesh import to_mesh
 
@@ -357,33 +362,18 @@ def _print_orientation(ln):
     verts = to_mesh(piece.solid, 0.5, 0.5).vertices
     legs = list(zip(ln.points[:-1], ln.points[1:], strict=True))
     normals = [-(legs[0][1] - legs[0][0]) / np.linalg.norm(legs[0][1] - legs[0][0])]
-    return printing.linkage_orientation(verts, legs, normals), legs
-
-
-def leg_strengths(ln) -> list[float]:
-    """Per rod leg of a linkage, the PLA strength its print orientation gives it (linkage_orientation)."""
-    orient, legs = _print_orientation(ln)
+    orient = printing.linkage_orientation(verts, legs, normals)
     flat = iter(orient.flat_legs)
-    out = []
+    rods = []
     for a, b in legs:
         is_flat = next(flat) if np.linalg.norm(b - a) > 1e-6 else True
-        out.append(S.PLA_STRENGTH_ALONG_MPA if is_flat else S.PLA_STRENGTH_ACROSS_MPA)
-    return out
-
-
-def flange_strengths(ln) -> tuple[float, float]:
-    """The PLA strength of a linkage's (start, end) flange plate in bending: along the layers only when the
-    plate lies within FLAT_DEG of the bed plane in its print orientation. A flange standing up bends across
-    its layers somewhere round its screw circle; a linkage printed in pieces is taken as standing up."""
-    from .printing import FLAT_DEG
-
-    orient, legs = _print_orientation(ln)
-    out = []
+        rods.append(S.PLA_STRENGTH_ALONG_MPA if is_flat else S.PLA_STRENGTH_ACROSS_MPA)
+    plates = []
     for a, b in (legs[0], legs[-1]):
         n = (b - a) / max(float(np.linalg.norm(b - a)), 1e-9)  # a flange's plate is normal to its leg
-        flat = abs(float((orient.rot @ n)[2])) >= math.cos(math.radians(FLAT_DEG)) and len(ln.pieces) == 1
-        out.append(S.PLA_STRENGTH_ALONG_MPA if flat else S.PLA_STRENGTH_ACROSS_MPA)
-    return out[0], out[1]
+        lies = abs(float((orient.rot @ n)[2])) >= math.cos(math.radians(printing.FLAT_DEG))
+        plates.append(S.PLA_STRENGTH_ALONG_MPA if lies and len(ln.pieces) == 1 else S.PLA_STRENGTH_ACROSS_MPA)
+    return rods, (plates[0], plates[1])
 
 
 def plate_strip_stress_mpa(force_n: float, span_mm: float, seat_r_mm: float, t_mm: float) -> float:
@@ -418,13 +408,13 @@ def size_linkages(exo: A.Exo, poses: int = 300) -> tuple[list[float], list[float
     lm = linkage_moments(exo, mass, sample_poses(exo, poses))
     radii, plates = [], []
     for ln in exo.arm.linkages:
-        strengths = leg_strengths(ln)
+        strengths, flanges = print_strengths(ln)
         legs = lm[ln.name]
         r = max(rod_radius(b, t, s) for (b, t), s in zip(legs, strengths, strict=True))
         radii.append(r)
         pulls = [
             (bolt_group_force(b, FLANGE_ANGLES, S.FLANGE_PCD / 2), flange_span_mm(r, ln.flared), st)
-            for (b, _), st in zip((legs[0], legs[-1]), flange_strengths(ln), strict=True)
+            for (b, _), st in zip((legs[0], legs[-1]), flanges, strict=True)
         ]
         if len(ln.pieces) > 1:  # spliced on its longest leg (assembly._linkage)
             k = splice_leg(ln)

@@ -7,7 +7,6 @@ back plate. Each arm's base frame is its mount face on the base; the left arm's 
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections import Counter
 from dataclasses import dataclass, field
@@ -160,8 +159,7 @@ def _linkage(
     if P.fits_bed(single.solid):
         return Linkage(name, index, [single], pts, span, rod_r, flange_t, flared)
     # Too long for the bed: cut the longest leg in the middle and bolt the halves through splice plates.
-    legs = [(float(np.linalg.norm(b - a)), k) for k, (a, b) in enumerate(itertools.pairwise(pts))]
-    _, k = max(legs)
+    k = P.splice_leg(pts)
     a, b = pts[k], pts[k + 1]
     d = (b - a) / np.linalg.norm(b - a)
     mid = (a + b) / 2

@@ -389,29 +389,13 @@ def stresses(exo: A.Exo, mass: L.ArmMass, qs: np.ndarray) -> list[dict]:
                     "torsion_nm": tors,
                 }
             )
-        # Each flange plate bends between its screws and the rod's root cone.
-        ends = zip(("start", "end"), (lm[ln.name][0], lm[ln.name][-1]), flanges, strict=True)
-        span = P.flange_span_mm(ln.rod_r, ln.flared)
-        for end, (bend, _), st in ends:
-            f = L.bolt_group_force(bend, P.FLANGE_ANGLES, fl_r)
+        # Each flange plate bends between its screws and the rod's root cone, a splice plate beside the rod.
+        for what, where, f, span, st, bend in L.plate_pulls(ln, lm[ln.name], flanges, ln.rod_r):
             rows.append(
                 {
-                    "element": f"{ln.name} {end} flange plate ({ln.flange_t} mm) between screws and root",
+                    "element": f"{ln.name} {what} ({ln.flange_t} mm) {where}",
                     "stress_mpa": L.plate_strip_stress_mpa(f, span, S.M3_HEAD_R, ln.flange_t),
                     "strength_mpa": st,
-                    "bending_nm": bend,
-                    "force_n": f,
-                }
-            )
-        if len(ln.pieces) > 1:  # the splice plates on the longest leg (assembly: where it is cut)
-            bend = lm[ln.name][L.splice_leg(ln)][0]
-            pcd_r = P.splice_pcd_r(ln.rod_r)
-            f = L.bolt_group_force(bend, [a + 45 for a in P.FLANGE_ANGLES], pcd_r)
-            rows.append(
-                {
-                    "element": f"{ln.name} splice plates ({ln.flange_t} mm) between bolts and rod",
-                    "stress_mpa": L.plate_strip_stress_mpa(f, pcd_r - ln.rod_r, S.M3_HEAD_R, ln.flange_t),
-                    "strength_mpa": S.PLA_STRENGTH_ACROSS_MPA,  # standing up: the cut leg lies flat
                     "bending_nm": bend,
                     "force_n": f,
                 }

@@ -13,7 +13,6 @@ carries the weight beyond it less that lift's moment. The limiter's stops are lo
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass, field
 
@@ -398,11 +397,34 @@ def plate_thickness(pulls: list[tuple[float, float, float]]) -> float:
     return steps[-1]
 
 
+def plate_pulls(ln, moments: list[tuple[float, float]], flanges: tuple[float, float], rod_r: float) -> list:
+    """Every printed plate a linkage's screws pull on: (what, where it bends, screw force N, span mm,
+    strength MPa, bending N m) for its start and end flange and, when it is split, its splice plates.
+    `moments` are its legs' (bending, torsion), `flanges` its plates' strengths (print_strengths), `rod_r`
+    its rod's radius."""
+    from .parts import FLANGE_ANGLES, SPLICE_ANGLES, flange_span_mm, splice_leg, splice_pcd_r
+
+    out = []
+    for end, (bend, _), st in zip(("start", "end"), (moments[0], moments[-1]), flanges, strict=True):
+        f = bolt_group_force(bend, FLANGE_ANGLES, S.FLANGE_PCD / 2)
+        out.append(
+            (f"{end} flange plate", "between screws and root", f, flange_span_mm(rod_r, ln.flared), st, bend)
+        )
+    if len(ln.pieces) > 1:
+        bend = moments[splice_leg(ln.points)][0]
+        pcd = splice_pcd_r(rod_r)
+        f = bolt_group_force(bend, SPLICE_ANGLES, pcd)
+        # the cut leg is the longest, and lies flat: its splice plates stand up
+        out.append(
+            ("splice plates", "between bolts and rod", f, pcd - rod_r, S.PLA_STRENGTH_ACROSS_MPA, bend)
+        )
+    return out
+
+
 def size_linkages(exo: A.Exo, poses: int = 300) -> tuple[list[float], list[float]]:
     """Per linkage, the rod radius and the flange plates' thickness that keep its worst stress within the
     limit (a third) of the strength its print orientation gives each leg and each plate."""
     from .harness import harness
-    from .parts import FLANGE_ANGLES, flange_span_mm, splice_pcd_r
 
     mass = arm_mass(exo, harness(exo)["per_arm_m"])  # the mass the checks load it with, cables included
     lm = linkage_moments(exo, mass, sample_poses(exo, poses))
@@ -412,22 +434,9 @@ def size_linkages(exo: A.Exo, poses: int = 300) -> tuple[list[float], list[float
         legs = lm[ln.name]
         r = max(rod_radius(b, t, s) for (b, t), s in zip(legs, strengths, strict=True))
         radii.append(r)
-        pulls = [
-            (bolt_group_force(b, FLANGE_ANGLES, S.FLANGE_PCD / 2), flange_span_mm(r, ln.flared), st)
-            for (b, _), st in zip((legs[0], legs[-1]), flanges, strict=True)
-        ]
-        if len(ln.pieces) > 1:  # spliced on its longest leg (assembly._linkage)
-            k = splice_leg(ln)
-            pcd = splice_pcd_r(r)
-            f = bolt_group_force(legs[k][0], [a + 45 for a in FLANGE_ANGLES], pcd)
-            pulls.append((f, pcd - r, S.PLA_STRENGTH_ACROSS_MPA))
+        pulls = [(f, a, st) for _, _, f, a, st, _ in plate_pulls(ln, legs, flanges, r)]
         plates.append(plate_thickness(pulls))
     return radii, plates
-
-
-def splice_leg(ln) -> int:
-    """The leg a linkage too long for the bed is cut on: its longest (as assembly._linkage picks it)."""
-    return max((float(np.linalg.norm(b - a)), k) for k, (a, b) in enumerate(itertools.pairwise(ln.points)))[1]
 
 
 def stop_loads(exo: A.Exo, mass: ArmMass, samples: int = 150, seed: int = 2) -> list[float]:

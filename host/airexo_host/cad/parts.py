@@ -544,6 +544,9 @@ ROOT_R = 18.0
 ROOT_LEN = 10.0
 SPLICE_R = 16.0
 SPLICE_PCD = 24.0
+SPLICE_ANGLES = tuple(
+    a + 45.0 for a in FLANGE_ANGLES
+)  # the splice bolts sit between the flange screws' angles
 
 
 def flange_span_mm(rod_r: float, flared: bool = True) -> float:
@@ -670,6 +673,11 @@ def plate_takes_stock_screws(t: float) -> bool:
     return True
 
 
+def splice_leg(points: Sequence[np.ndarray]) -> int:
+    """The leg a linkage too long for the bed is cut on, in the middle: its longest."""
+    return max((float(np.linalg.norm(b - a)), k) for k, (a, b) in enumerate(itertools.pairwise(points)))[1]
+
+
 def splice_pcd_r(rod_r: float) -> float:
     """Bolt circle of the splice plates: the bolts pass beside the rod, heads and nuts clear of it (a hole cut
     into the rod's skin would leave a wall thinner than three perimeters between them)."""
@@ -695,13 +703,13 @@ def splice_plate(
     x_dir /= np.linalg.norm(x_dir)
     y_dir = np.cross(direction, x_dir)
     holes = []
-    for a in FLANGE_ANGLES:
-        c, s = math.cos(math.radians(a + 45)), math.sin(math.radians(a + 45))
+    for a in SPLICE_ANGLES:
+        c, s = math.cos(math.radians(a)), math.sin(math.radians(a))
         p = centre + (c * x_dir + s * y_dir) * pcd_r
         holes.append(disc(S.M3_CLEAR_R, p - n, n, t + 2))
     if side > 0:  # one bolt + nut per hole, counted once per joint
-        for a in FLANGE_ANGLES:
-            c, s = math.cos(math.radians(a + 45)), math.sin(math.radians(a + 45))
+        for a in SPLICE_ANGLES:
+            c, s = math.cos(math.radians(a)), math.sin(math.radians(a))
             p = centre + (c * x_dir + s * y_dir) * pcd_r
             add_screw(
                 screws if screws is not None else [],

@@ -56,9 +56,9 @@ def test_the_target_is_checked_and_reported(committed):
 
 
 # A known shortfall, kept visible in every run (strict: it fails the suite once the BOM meets the target,
-# so the marker has to go then): 16 encoders at $30 are $480 and the other bought parts about $118 before
-# any plastic, so rizon4, panda and iiwa14 total about $649.
-@pytest.mark.xfail(strict=True, reason="BOM over the paper's $600 for rizon4, panda and iiwa14 (about $649)")
+# so the marker has to go then): 16 encoders at $30 are $480 and the other bought parts about $121 before
+# any plastic, so rizon4, panda and iiwa14 total about $654.
+@pytest.mark.xfail(strict=True, reason="BOM over the paper's $600 for rizon4, panda and iiwa14 (about $654)")
 def test_the_total_is_within_the_papers_600_dollars(committed):
     report = json.loads((REPO / "bench" / "hardware.json").read_text())
     over = {m: r["bom_total_usd"] for m, r in report["models"].items() if r["bom_total_usd"] > TARGET_USD}
@@ -97,8 +97,12 @@ def test_filament_is_the_printed_parts_plastic(generated, robot):
     grams = 0.0
     for p in manifest["parts"]:
         m = trimesh.load_mesh(out / "stl" / f"{p['name']}.stl")
-        ps = p["print_settings"]  # slicer-like: the part's perimeters as a shell over it, then sparse infill
-        shell = min(m.volume, m.area * ps["perimeters"] * spec.PROFILES[ps["profile"]].line_mm)
+        # slicer-like: a solid skin over it (its perimeters or its top and bottom layers, the thicker), then
+        # sparse infill
+        ps = p["print_settings"]
+        line = spec.PROFILES[ps["profile"]].line_mm
+        skin = max(ps["perimeters"] * line, ps["top_bottom_layers"] * ps["layer_mm"])
+        shell = min(m.volume, m.area * skin)
         grams += (shell + ps["infill"] * (m.volume - shell)) / 1000 * spec.PLA_DENSITY_G_CM3 * p["copies"]
     kg = grams * (1 + spec.PRINT_WASTE_FRACTION) / 1000
     bom = rows((out / "bom.csv").read_text())

@@ -217,8 +217,12 @@ def sized_exo():
 def test_a_flange_plate_too_thin_for_its_moment_is_caught(sized_exo):
     from airexo_host.cad import loads as L
 
-    # the strip between a screw and the root cone, a cantilever: 6 F a / (b t^2), b = seat + 2 a
-    assert L.plate_strip_stress_mpa(100.0, 6.0, 2.9, 5.0) == pytest.approx(6 * 100 * 6 / (17.8 * 25))
+    # the strip between a screw and the root cone, a cantilever: 6 F a / (b t^2), b = seat + 2 a, for a plate
+    # solid through (skins meeting in the middle)
+    solid = 6 * 100 * 6 / (17.8 * 25)
+    assert L.plate_strip_stress_mpa(100.0, 6.0, 2.9, 5.0, 2.5, 0.1) == pytest.approx(solid)
+    # 1 mm skins over 3 mm of 10 % infill: (125 - 0.9 * 27) / 125 of the solid plate's second moment
+    assert L.plate_strip_stress_mpa(100.0, 6.0, 2.9, 5.0, 1.0, 0.1) == pytest.approx(solid * 125 / 100.7)
     exo = sized_exo
     mass = L.arm_mass(exo)
     qs = L.sample_poses(exo, 40)
@@ -237,6 +241,30 @@ def test_a_flange_plate_too_thin_for_its_moment_is_caught(sized_exo):
     )
     thin = max(flange_rows(dataclasses.replace(exo, arm=thin_arm)), key=lambda r: r["ratio"])
     assert thin["element"].startswith("link_0") and thin["ratio"] > 1.5 * C.LIMITS["stress_ratio_max"]
+
+
+def test_a_module_face_is_as_strong_as_its_slicing():
+    from airexo_host.cad import assembly as A
+    from airexo_host.cad import loads as L
+
+    exo = A.build("ur5", limit=False)  # the heaviest shoulder load on the caps
+    mass = L.arm_mass(exo)
+    qs = L.sample_poses(exo, 40)
+
+    def cap_row(e) -> dict:
+        return next(r for r in C.stresses(e, mass, qs) if r["element"].startswith("joint 1: cap"))
+
+    assert L.plate_skin_mm("face", flat=True) == pytest.approx(1.6)  # 8 layers of 0.2 mm
+    thin = [
+        dataclasses.replace(pm, profile="module") if pm.name == "joint_cap" else pm for pm in exo.module_parts
+    ]
+    as_printed, thin_skins = cap_row(exo), cap_row(dataclasses.replace(exo, module_parts=thin))
+    # 6 mm cap over 20 % infill: 1.6 mm skins keep 1 - 0.8 (2.8/6)^3 of a solid plate's second moment, 0.8 mm
+    # ones 1 - 0.8 (4.4/6)^3
+    kept = (1 - 0.8 * 2.8**3 / 216) / (1 - 0.8 * 4.4**3 / 216)
+    assert thin_skins["stress_mpa"] == pytest.approx(as_printed["stress_mpa"] * kept, rel=1e-3)  # 3 decimals
+    # printed with the module parts' 4 layers, the cap would fail the limit; with its own 8 it passes
+    assert as_printed["ratio"] <= C.LIMITS["stress_ratio_max"] < thin_skins["ratio"]
 
 
 def test_a_flange_standing_up_on_the_bed_is_held_to_the_across_layer_strength(light_exo):

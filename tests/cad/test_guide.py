@@ -49,6 +49,24 @@ def test_limiter_table_matches_the_rizon4_model(generated):
         assert short == round(rows[joint]["shortfall_deg"], 1), joint
 
 
+def test_the_guide_counts_the_inserts_and_flange_screws_the_model_has(generated):
+    from airexo_host.cad.parts import FLANGE_ANGLES
+
+    parts = {p["name"]: p for p in json.loads((generated["rizon4"] / "manifest.json").read_text())["parts"]}
+    text = " ".join(DOC.read_text().split())
+    m = re.search(
+        r"(\d+) in each pre case \(.*?\), (\d+) in each post case \(.*?\), (\d+) in each cap, "
+        r"(\d+) in each gripper handle, (\d+) in the base",
+        text,
+    )
+    assert m, "the insert list of step 1 is missing"
+    names = ("joint_pre_case", "joint_post_case", "joint_cap", "gripper_handle_L", "base_frame")
+    for name, n in zip(names, m.groups(), strict=True):
+        assert int(n) == parts[name]["hardware"]["insert_m3"], name
+    flange = re.search(r"Each flange takes (\d+) × M3 into the module's inserts", text)
+    assert flange and int(flange.group(1)) == len(FLANGE_ANGLES)
+
+
 def test_renderer_draws_the_named_part(tmp_path):
     from airexo_host.cad.mesh import to_mesh
 

@@ -390,11 +390,13 @@ def stresses(exo: A.Exo, mass: L.ArmMass, qs: np.ndarray) -> list[dict]:
                 }
             )
         # Each flange plate bends between its screws and the rod's root cone, a splice plate beside the rod.
-        for what, where, f, span, st, bend in L.plate_pulls(ln, lm[ln.name], flanges, ln.rod_r):
+        for what, where, f, span, st, skin, bend in L.plate_pulls(ln, lm[ln.name], flanges, ln.rod_r):
             rows.append(
                 {
                     "element": f"{ln.name} {what} ({ln.flange_t} mm) {where}",
-                    "stress_mpa": L.plate_strip_stress_mpa(f, span, S.M3_HEAD_R, ln.flange_t),
+                    "stress_mpa": L.plate_strip_stress_mpa(
+                        f, span, S.M3_HEAD_R, ln.flange_t, skin, L.LINKAGE_INFILL
+                    ),
                     "strength_mpa": st,
                     "bending_nm": bend,
                     "force_n": f,
@@ -458,11 +460,17 @@ def stresses(exo: A.Exo, mass: L.ArmMass, qs: np.ndarray) -> list[dict]:
         # The module's faces: each flange insert pulls on the face plate, held by the case wall; the pre case
         # prints floor down and the cap face down, so both bend along their layers.
         span = S.CASE_R - S.WALL - (fl_r + S.M3_INSERT_R)
-        for face, t in (("pre case floor", P.PRE_FLOOR_T), ("cap", S.POST_FACE_Z - S.POST_RIM_Z)):
+        profile = {pm.name: pm.profile for pm in exo.module_parts}
+        faces = (
+            ("pre case floor", P.PRE_FLOOR_T, profile["joint_pre_case"]),
+            ("cap", S.POST_FACE_Z - S.POST_RIM_Z, profile["joint_cap"]),
+        )
+        for face, t, prof in faces:
+            skin, infill = L.plate_skin_mm(prof, flat=True), S.PROFILES[prof].infill
             rows.append(
                 {
                     "element": f"{name}: {face} ({t} mm) between flange inserts and case wall",
-                    "stress_mpa": L.plate_strip_stress_mpa(f_fl, span, S.M3_INSERT_R, t),
+                    "stress_mpa": L.plate_strip_stress_mpa(f_fl, span, S.M3_INSERT_R, t, skin, infill),
                     "strength_mpa": S.PLA_STRENGTH_ALONG_MPA,
                     "force_n": f_fl,
                 }

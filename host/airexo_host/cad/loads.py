@@ -51,10 +51,11 @@ class ArmMass:
 
 
 def printed_volume(solid, profile: str) -> float:
-    """Plastic a slicer lays down (mm^3): a shell of the profile's perimeters over the surface plus infill."""
+    """Plastic a slicer lays down (mm^3): a solid skin over the surface (the profile's perimeters or its top
+    and bottom layers, the thicker: an upper bound) plus infill."""
     p = S.PROFILES[profile]
     v = solid.volume
-    shell = min(v, solid.area * p.shell_mm)
+    shell = min(v, solid.area * p.skin_mm)
     return shell + p.infill * (v - shell)
 
 
@@ -375,31 +376,51 @@ def print_strengths(ln) -> tuple[list[float], tuple[float, float]]:
     return rods, (plates[0], plates[1])
 
 
-def plate_strip_stress_mpa(force_n: float, span_mm: float, seat_r_mm: float, t_mm: float) -> float:
+LINKAGE_INFILL = S.PROFILES["structural"].infill
+
+
+def plate_skin_mm(profile: str, flat: bool) -> float:
+    """Solid plastic on each face of a printed plate: its top and bottom layers when it lies on the bed, its
+    perimeters when it stands up (then its faces are walls)."""
+    p = S.PROFILES[profile]
+    return p.top_bottom_layers * p.layer_mm if flat else p.shell_mm
+
+
+def plate_strip_stress_mpa(
+    force_n: float, span_mm: float, seat_r_mm: float, t_mm: float, skin_mm: float, infill: float
+) -> float:
     """Bending stress where a screw pulls on a printed plate held a span away (a flange's root cone, a
     case wall): the strip from the screw to the support as a cantilever, as wide as the screw's seat plus
-    the span each side (the load spreads at 45 deg): sigma = 6 F a / (b t^2)."""
+    the span each side (the load spreads at 45 deg): sigma = 6 F a / (b t^2) for a solid plate. A sliced plate
+    is solid only in its skins (plate_skin_mm); its core is infill, which keeps `infill` of its share of the
+    section's second moment."""
     width = 2 * seat_r_mm + 2 * span_mm
-    return 6 * force_n * span_mm / (width * t_mm**2)
+    core = max(0.0, t_mm - 2 * skin_mm)
+    kept = (t_mm**3 - (1.0 - infill) * core**3) / t_mm**3
+    return 6 * force_n * span_mm / (width * t_mm**2 * kept)
 
 
-def plate_thickness(pulls: list[tuple[float, float, float]]) -> float:
+def plate_thickness(pulls: list[tuple[float, float, float, float]]) -> float:
     """Thinnest plate (0.5 mm steps from parts.FLANGE_T) that keeps the strip under every (screw force N,
-    span mm, strength MPa) within the sizing ratio (plate_strip_stress_mpa). Only thicknesses that take stock
-    screw lengths both as a flange and as a splice plate are tried (a linkage is split only once it is
-    built); where none is enough, the thickest, and the checks report the stress."""
+    span mm, strength MPa, skin mm) within the sizing ratio (plate_strip_stress_mpa). Only thicknesses that
+    take stock screw lengths both as a flange and as a splice plate are tried (a linkage is split only once
+    it is built); where none is enough, the thickest, and the checks report the stress."""
     from .parts import FLANGE_T, plate_takes_stock_screws
 
     steps = [float(t) for t in np.arange(FLANGE_T, 20.0, 0.5) if plate_takes_stock_screws(float(t))]
     for t in steps:
-        if all(plate_strip_stress_mpa(f, a, S.M3_HEAD_R, t) <= SIZING_RATIO * st for f, a, st in pulls):
+        if all(
+            plate_strip_stress_mpa(f, a, S.M3_HEAD_R, t, skin, LINKAGE_INFILL) <= SIZING_RATIO * st
+            for f, a, st, skin in pulls
+        ):
             return t
     return steps[-1]
 
 
 def plate_pulls(ln, moments: list[tuple[float, float]], flanges: tuple[float, float], rod_r: float) -> list:
     """Every printed plate a linkage's screws pull on: (what, where it bends, screw force N, span mm,
-    strength MPa, bending N m) for its start and end flange and, when it is split, its splice plates.
+    strength MPa, skin mm (plate_skin_mm), bending N m) for its start and end flange and, when it is split,
+    its splice plates.
     `moments` are its legs' (bending, torsion), `flanges` its plates' strengths (print_strengths), `rod_r`
     its rod's radius."""
     from .parts import FLANGE_ANGLES, SPLICE_ANGLES, flange_span_mm, splice_leg, splice_pcd_r
@@ -407,16 +428,24 @@ def plate_pulls(ln, moments: list[tuple[float, float]], flanges: tuple[float, fl
     out = []
     for end, (bend, _), st in zip(("start", "end"), (moments[0], moments[-1]), flanges, strict=True):
         f = bolt_group_force(bend, FLANGE_ANGLES, S.FLANGE_PCD / 2)
-        out.append(
-            (f"{end} flange plate", "between screws and root", f, flange_span_mm(rod_r, ln.flared), st, bend)
-        )
+        skin = plate_skin_mm("structural", flat=st == S.PLA_STRENGTH_ALONG_MPA)  # along: it lies flat
+        span = flange_span_mm(rod_r, ln.flared)
+        out.append((f"{end} flange plate", "between screws and root", f, span, st, skin, bend))
     if len(ln.pieces) > 1:
         bend = moments[splice_leg(ln.points)][0]
         pcd = splice_pcd_r(rod_r)
         f = bolt_group_force(bend, SPLICE_ANGLES, pcd)
         # the cut leg is the longest, and lies flat: its splice plates stand up
         out.append(
-            ("splice plates", "between bolts and rod", f, pcd - rod_r, S.PLA_STRENGTH_ACROSS_MPA, bend)
+            (
+                "splice plates",
+                "between bolts and rod",
+                f,
+                pcd - rod_r,
+                S.PLA_STRENGTH_ACROSS_MPA,
+                plate_skin_mm("structural", flat=False),
+                bend,
+            )
         )
     return out
 
@@ -434,7 +463,7 @@ def size_linkages(exo: A.Exo, poses: int = 300) -> tuple[list[float], list[float
         legs = lm[ln.name]
         r = max(rod_radius(b, t, s) for (b, t), s in zip(legs, strengths, strict=True))
         radii.append(r)
-        pulls = [(f, a, st) for _, _, f, a, st, _ in plate_pulls(ln, legs, flanges, r)]
+        pulls = [(f, a, st, skin) for _, _, f, a, st, skin, _ in plate_pulls(ln, legs, flanges, r)]
         plates.append(plate_thickness(pulls))
     return radii, plates
 

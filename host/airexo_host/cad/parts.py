@@ -190,7 +190,9 @@ def single_solid(shape, name: str) -> Solid:
 # linkages of the right arm meet the inserts of its (unmirrored) modules. Rim screws sit halfway between
 # two ball seats (seats every 20 deg), the encoder's 3 screws too.
 RIM_ANGLES = (50.0, 130.0, 210.0, 270.0, 330.0)  # stop disc -> pre case, cap -> post case
-FLANGE_ANGLES = (30.0, 100.0, 180.0, 260.0, 330.0)  # linkage flanges, gripper, base mounts (0 deg: the notch)
+# linkage flanges, gripper, base mounts (0 deg: the notch); six, spaced unevenly so that they line up only at
+# 0 deg, and symmetric about it so that a mirrored (right arm) part fits the same module
+FLANGE_ANGLES = (30.0, 100.0, 150.0, 210.0, 260.0, 330.0)
 ENC_ANGLES = (10.0, 130.0, 250.0)  # the encoder's own 3 x 120 deg; its cable exit (CABLE_SLOT_DEG) keys it
 PIVOT_LOWER_ANGLES = (40.0, 100.0, 220.0, 340.0)  # 30 deg from the encoder's screws
 PIVOT_UPPER_ANGLES = (0.0, 72.0, 216.0, 288.0)
@@ -249,9 +251,8 @@ def joint_pre_case() -> PartModel:
     cx, cy = polar(S.CASE_R - S.WALL / 2, CABLE_SLOT_DEG)
     holes.append(box(cx - 6, cx + 6, cy - SLOT_W / 2, cy + SLOT_W / 2, -32.0, z_rim + 1))
     holes.append(_notch(z_rim - 6, z_rim + 1))
-    return PartModel(
-        "joint_pre_case", single_solid(cut_all(cup, holes), "joint_pre_case"), hw, "joint module"
-    )
+    solid = single_solid(cut_all(cup, holes), "joint_pre_case")
+    return PartModel("joint_pre_case", solid, hw, "joint module", profile="face")
 
 
 def limiter_stop_disc() -> PartModel:
@@ -467,7 +468,12 @@ def joint_cap() -> PartModel:
     holes.append(cyl(12.0, z0 - 1, z1 + 1))  # window onto the drive hub; also saves plastic
     holes.append(_notch(z0 - 1, z1 + 1))
     return PartModel(
-        "joint_cap", single_solid(cut_all(cyl(S.CASE_R, z0, z1), holes), "joint_cap"), hw, "joint module", sc
+        "joint_cap",
+        single_solid(cut_all(cyl(S.CASE_R, z0, z1), holes), "joint_cap"),
+        hw,
+        "joint module",
+        sc,
+        profile="face",
     )
 
 
@@ -544,9 +550,7 @@ ROOT_R = 18.0
 ROOT_LEN = 10.0
 SPLICE_R = 16.0
 SPLICE_PCD = 24.0
-SPLICE_ANGLES = tuple(
-    a + 45.0 for a in FLANGE_ANGLES
-)  # the splice bolts sit between the flange screws' angles
+SPLICE_ANGLES = (15.0, 75.0, 145.0, 225.0, 305.0)  # five bolts, one way
 
 
 def flange_span_mm(rod_r: float, flared: bool = True) -> float:

@@ -121,9 +121,17 @@ class PrintProfile:
     def shell_mm(self) -> float:
         return self.perimeters * self.line_mm
 
+    @property
+    def skin_mm(self) -> float:
+        """Solid plastic under a part's surface: its perimeters or its top and bottom layers, the thicker."""
+        return max(self.shell_mm, self.top_bottom_layers * self.layer_mm)
+
 
 PROFILES = {
     "module": PrintProfile("module", 0.2, 3, 4, 0.20),
+    # the module's face plates (pre case floor, cap): the flange screws bend them, and a plate's strength is
+    # in its skins, so these print with 1.6 mm of them top and bottom
+    "face": PrintProfile("face", 0.2, 3, 8, 0.20),
     # linkages: the perimeters carry the load as a tube; a wider rod with fewer perimeters and little infill
     # is lighter for the same bending strength (loads.rod_radius sizes each rod for its own profile)
     "structural": PrintProfile("structural", 0.2, 4, 6, 0.10),

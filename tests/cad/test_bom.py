@@ -55,6 +55,30 @@ def test_the_target_is_checked_and_reported(committed):
         assert r["passes"]["bom_total_usd"] == (r["bom_total_usd"] <= TARGET_USD), model
 
 
+def test_the_papers_cost_categories_add_up_to_the_total(committed, generated):
+    """The paper's $600 is 16 encoders plus printing, mechanical parts and wires; the BOM reports that part
+    of itself beside the electronics and the vest, which the paper leaves out, and they sum to the total."""
+    from airexo_host.cad import bom as B
+
+    manifest = json.loads((generated["rizon4"] / "manifest.json").read_text())
+    cats = manifest["bom_by_category_usd"]
+    four = (B.ENCODERS, B.BUILD, B.ELECTRONICS, B.VEST)
+    assert sum(cats[c] for c in four) == pytest.approx(manifest["bom_total_usd"], abs=0.02)
+    assert cats["paper_scope"] == pytest.approx(cats[B.ENCODERS] + cats[B.BUILD], abs=0.01)
+    assert cats[B.ENCODERS] == float(committed["encoder"]["total_usd"]) == 16 * 30.0
+    by_hand = {c: 0.0 for c in four}
+    for item, r in committed.items():
+        if item != "TOTAL":
+            by_hand[B.category(item)] += float(r["total_usd"])
+    assert by_hand == pytest.approx({c: cats[c] for c in four}, abs=0.02)
+    assert B.category("stm32f405_board") == B.category("psu_5v") == B.ELECTRONICS
+    assert B.category("damping_pivot") == B.category("screw_m3x8") == B.category("cable_4core") == B.BUILD
+    with pytest.raises(KeyError):
+        B.category("flux_capacitor")
+    report = json.loads((REPO / "bench" / "hardware.json").read_text())
+    assert report["models"]["rizon4"]["bom_by_category_usd"] == cats, "bench/hardware.json is stale"
+
+
 # A known shortfall, kept visible in every run (strict: it fails the suite once the BOM meets the target,
 # so the marker has to go then): 16 encoders at $30 are $480 and the other bought parts about $121 before
 # any plastic, so rizon4, panda and iiwa14 total about $654.

@@ -243,6 +243,27 @@ def test_a_flange_plate_too_thin_for_its_moment_is_caught(sized_exo):
     assert thin["element"].startswith("link_0") and thin["ratio"] > 1.5 * C.LIMITS["stress_ratio_max"]
 
 
+def test_a_rod_is_as_strong_as_its_slicing():
+    from airexo_host.cad import loads as L
+
+    p = S.PROFILES["structural"]
+    for r in (7.0, 12.0, 16.0):
+        ri = r - p.shell_mm
+        tube = math.pi / 4 * (r**4 - ri**4 + p.infill * ri**4)
+        upright, j = L.rod_section(r, "structural", flat=False)
+        assert upright == pytest.approx(tube, rel=0.01) and j == pytest.approx(2 * tube, rel=0.01)
+        # lying flat the skin thins between the perimeters and the top layers: weaker than the tube
+        flat, _ = L.rod_section(r, "structural", flat=True)
+        assert 0.9 * tube < flat < tube
+        # the module parts' 4 layers (0.8 mm) under 3 perimeters (1.35 mm) would leave it far weaker
+        thin, _ = L.rod_section(r, "module", flat=True)
+        ri = r - S.PROFILES["module"].shell_mm
+        assert thin < 0.85 * math.pi / 4 * (r**4 - ri**4 + 0.2 * ri**4)
+    # the stress follows: flat is the weaker
+    flat_mpa, upright_mpa = (L.rod_stress_mpa(5.0, 1.0, 10.0, "structural", f) for f in (True, False))
+    assert flat_mpa > upright_mpa
+
+
 def test_a_module_face_is_as_strong_as_its_slicing():
     from airexo_host.cad import assembly as A
     from airexo_host.cad import loads as L

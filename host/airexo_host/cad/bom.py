@@ -76,6 +76,42 @@ CATALOGUE: dict[str, tuple[str, str, float]] = {
 }
 
 
+# The paper's cost breakdown (docs/references.md, "The exoskeleton"): "16 encoders of $30 each; 3D printing
+# materials, mechanical parts and wires $120". Its $600 counts those two; the electronics and the vest it
+# leaves out.
+ENCODERS, BUILD, ELECTRONICS, VEST = (
+    "encoders",
+    "printing, mechanical parts and wires",
+    "electronics",
+    "vest and straps",
+)
+PAPER_SCOPE = (ENCODERS, BUILD)
+_CATEGORY = {
+    "encoder": ENCODERS,
+    **dict.fromkeys(
+        (
+            "stm32f405_board",
+            "rs485_transceiver",
+            "can_transceiver",
+            "usb_serial",
+            "psu_5v",
+            "usb_c_breakout",
+            "resistor_120r",
+            "resistor_10k",
+        ),
+        ELECTRONICS,
+    ),
+    **dict.fromkeys(("vest", "strap_25mm"), VEST),
+}
+
+
+def category(item: str) -> str:
+    """The paper's cost category of a BOM item: everything not named above is printed, a mechanical part
+    or a wire."""
+    entry(item)  # an unknown item is an error here too
+    return _CATEGORY.get(item, BUILD)
+
+
 def _screw_entry(item: str) -> tuple[str, str, float] | None:
     """M3 screws come in every stock length the model picks: socket head (ISO 4762) or button (ISO 7380)."""
     kind, _, size = item.partition("_m3x")
@@ -137,6 +173,15 @@ def lines(counts: Counter, used_in: dict[str, set[str]], fixed: dict[str, tuple[
 
 def total(bom: list[Line]) -> float:
     return round(sum(line.total for line in bom), 2)
+
+
+def by_category(bom: list[Line]) -> dict[str, float]:
+    """USD per cost category, in the paper's order, and the sum of the ones the paper's $600 counts."""
+    out = {c: 0.0 for c in (ENCODERS, BUILD, ELECTRONICS, VEST)}
+    for line in bom:
+        out[category(line.item)] += line.total
+    out = {c: round(v, 2) for c, v in out.items()}
+    return {**out, "paper_scope": round(sum(out[c] for c in PAPER_SCOPE), 2)}
 
 
 HEADER = ["item", "quantity", "unit", "unit_price_usd", "total_usd", "description", "used_in", "source"]

@@ -379,7 +379,8 @@ def stresses(exo: A.Exo, mass: L.ArmMass, qs: np.ndarray) -> list[dict]:
     for ln in exo.arm.linkages:
         strengths, flanges = L.print_strengths(ln)
         for k, ((bend, tors), st) in enumerate(zip(lm[ln.name], strengths, strict=True)):
-            sig = L.rod_stress_mpa(bend, tors, ln.rod_r, "structural")
+            flat = st == S.PLA_STRENGTH_ALONG_MPA  # print_strengths: along its layers when it lies flat
+            sig = L.rod_stress_mpa(bend, tors, ln.rod_r, "structural", flat)
             rows.append(
                 {
                     "element": f"{ln.name} leg {k + 1} (rod r {ln.rod_r} mm)",
@@ -577,6 +578,8 @@ def check_model(name: str, scale: float | None = None, poses: int = 200, walls: 
         "plates": len(manifest["plates"]),
         "supports": {p["name"]: p["supports"] for p in manifest["parts"] if p["supports"]},
         "bom_total_usd": manifest["bom_total_usd"],
+        # the paper's $600 counts the encoders and the printing, mechanical parts and wires only
+        "bom_by_category_usd": manifest["bom_by_category_usd"],
         "power": manifest["power"],
         "exo_urdf": urdf_report,
         "seconds": round(time.monotonic() - t0, 1),
@@ -630,7 +633,8 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"{m}: backlash {r['backlash_deg_max']:.4f} deg, handle error {r['handle_error_mm_max']:.2f} mm, "
             f"stress ratio {r['stress_ratio_max']:.2f}, walls {r['min_wall_mm']} mm, "
-            f"{r['mass_kg_per_arm']:.2f} kg/arm, BOM ${r['bom_total_usd']:.2f}, {r['seconds']} s"
+            f"{r['mass_kg_per_arm']:.2f} kg/arm, BOM ${r['bom_total_usd']:.2f} "
+            f"(paper's scope ${r['bom_by_category_usd']['paper_scope']:.2f}), {r['seconds']} s"
             + (f"  FAILS: {', '.join(bad)}" if bad else "")
         )
         failed += [f"{m}: {b}" for b in bad]

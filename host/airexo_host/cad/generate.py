@@ -746,6 +746,7 @@ def generate(
         "printed_volume_cm3": round(volume / 1000, 1),
         "filament_kg": counts_["pla_filament"],
         "bom_total_usd": B.total(lines),
+        "bom_by_category_usd": B.by_category(lines),
         "encoders": counts_["encoder"],
         "harness": {"per_arm_m": hn["per_arm_m"]},
         "power": hn["power"],

@@ -13,6 +13,7 @@ carries the weight beyond it less that lift's moment. The limiter's stops are lo
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -307,19 +308,36 @@ def linkage_moments(exo: A.Exo, mass: ArmMass, qs: np.ndarray) -> dict[str, list
     return {k: [tuple(r) for r in v] for k, v in out.items()}
 
 
-def rod_section_modulus(r: float, profile: str) -> float:
-    """Bending section modulus (mm^3) of a printed round rod: its perimeters as a solid tube plus the infill's
-    share of the core."""
+@functools.lru_cache(maxsize=512)
+def rod_section(r: float, profile: str, flat: bool = True) -> tuple[float, float]:
+    """(I_min, J) in mm^4 of a printed round rod's section, the solid where the slicer lays it and the
+    profile's infill share elsewhere.
+
+    Standing up (across its layers) each layer is a disc: its perimeters make a solid tube. Lying flat
+    (layers along it) a point of the section is solid when it lies within the perimeters' width of the
+    outline across its layer, or within the top/bottom layers' depth of the surface above or below it:
+    thinner than the perimeters near the top and bottom, and thinnest about 35 deg off them."""
     p = S.PROFILES[profile]
-    ri = max(r - p.shell_mm, 0.0)
-    return math.pi / 4 * ((r**4 - ri**4) + p.infill * ri**4) / r
+    n = 400
+    c = (np.arange(n) + 0.5) / n * 2 * r - r
+    x, y = np.meshgrid(c, c)  # y up from the bed
+    inside = x**2 + y**2 <= r**2
+    if flat:
+        across = np.sqrt(np.maximum(r**2 - y**2, 0.0)) - np.abs(x)  # to the outline in this layer
+        down = np.sqrt(np.maximum(r**2 - x**2, 0.0)) - np.abs(y)  # to the surface above or below
+        solid = (across <= p.shell_mm) | (down <= p.top_bottom_layers * p.layer_mm)
+    else:
+        solid = np.hypot(x, y) >= r - p.shell_mm
+    w = np.where(inside, np.where(solid, 1.0, p.infill), 0.0) * (2 * r / n) ** 2
+    ix, iy = float((w * y**2).sum()), float((w * x**2).sum())
+    return min(ix, iy), ix + iy
 
 
-def rod_stress_mpa(bend_nm: float, tors_nm: float, r: float, profile: str) -> float:
-    """Von Mises stress at the surface of the printed rod."""
-    z = rod_section_modulus(r, profile)
-    sigma = bend_nm * 1000 / z
-    tau = tors_nm * 1000 / (2 * z)
+def rod_stress_mpa(bend_nm: float, tors_nm: float, r: float, profile: str, flat: bool = True) -> float:
+    """Von Mises stress at the surface of the printed rod (rod_section), bent about its weakest axis."""
+    i_min, j = rod_section(r, profile, flat)
+    sigma = bend_nm * 1000 * r / i_min
+    tau = tors_nm * 1000 * r / j
     return math.hypot(sigma, math.sqrt(3) * tau)
 
 
@@ -339,11 +357,13 @@ def bolt_group_force(moment_nm: float, angles_deg, r_mm: float) -> float:
 
 
 def rod_radius(bend_nm: float, tors_nm: float, strength_mpa: float, profile: str = "structural") -> float:
-    """Smallest rod radius (0.5 mm steps, at least parts.ROD_R) that keeps the stress within the limit."""
+    """Smallest rod radius (0.5 mm steps, at least parts.ROD_R) that keeps the stress within the limit; a
+    leg held to the along-layer strength lies flat (print_strengths)."""
     from .parts import ROD_R
 
+    flat = strength_mpa == S.PLA_STRENGTH_ALONG_MPA
     r = ROD_R
-    while rod_stress_mpa(bend_nm, tors_nm, r, profile) > SIZING_RATIO * strength_mpa and r < 30:
+    while rod_stress_mpa(bend_nm, tors_nm, r, profile, flat) > SIZING_RATIO * strength_mpa and r < 30:
         r += 0.5
     return r
 

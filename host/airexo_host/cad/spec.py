@@ -134,7 +134,7 @@ PROFILES = {
     "face": PrintProfile("face", 0.2, 3, 8, 0.20),
     # linkages: the perimeters carry the load as a tube; a wider rod with fewer perimeters and little infill
     # is lighter for the same bending strength (loads.rod_radius sizes each rod for its own profile)
-    "structural": PrintProfile("structural", 0.2, 4, 6, 0.10),
+    "structural": PrintProfile("structural", 0.2, 4, 9, 0.10),
     "light": PrintProfile("light", 0.24, 3, 4, 0.15),  # camera mount
     "base": PrintProfile("base", 0.24, 3, 4, 0.15),
 }

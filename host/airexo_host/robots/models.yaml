@@ -21,7 +21,8 @@
 # (negative: away from it; kinematically neutral), where two joints are closer than two module cases
 # (Panda 1/2, 3/4 and 5/6 coincide; iiwa 7 sits 81 mm off joint 6's axis, so joint 6's flange must clear
 # joint 7's case; UR5 joint 2's case sits too close to joint 1's for the rod and the flange screws between
-# them, and joint 4's 6 mm up its axis keeps the wrist's link 4 out of joint 5's case).
+# them; in its wrist joint 4's module sits 6 mm up its axis and joint 6's 6 mm down its, which keeps links 4
+# and 5 out of the cases of joints 5 and 6).
 # calibration: the pose the exoskeleton is calibrated in (the robot's q_c of the paper's Eq. 1) and that
 # the CAD's reach check uses; fully stretched (zero) puts the handles out of most wearers' reach at 80 %.
 # exo_scale (exoskeleton only, default 0.8, the paper's 80 %): the exoskeleton's size relative to the robot.
@@ -79,7 +80,7 @@ models:
       - {xyz: [0, -0.1197, 0.425], rpy: [0, 0, 0], axis: [0, 1, 0], lower: -2pi, upper: 2pi, velocity: 3.15, effort: 150}
       - {xyz: [0, 0, 0.39225], rpy: [0, pi/2, 0], axis: [0, 1, 0], lower: -2pi, upper: 2pi, velocity: 3.2, effort: 28, module_shift_mm: 6}
       - {xyz: [0, 0.093, 0], rpy: [0, 0, 0], axis: [0, 0, 1], lower: -2pi, upper: 2pi, velocity: 3.2, effort: 28}
-      - {xyz: [0, 0, 0.09465], rpy: [0, 0, 0], axis: [0, 1, 0], lower: -2pi, upper: 2pi, velocity: 3.2, effort: 28}
+      - {xyz: [0, 0, 0.09465], rpy: [0, 0, 0], axis: [0, 1, 0], lower: -2pi, upper: 2pi, velocity: 3.2, effort: 28, module_shift_mm: -6}
     flange: {xyz: [0, 0.0823, 0], rpy: [-pi/2, 0, 0]}
     home: [0, -pi/2, 0, -pi/2, 0, 0]
     exo_scale: 1.0  # the wrist's modules need the room (see above)

@@ -73,8 +73,9 @@ def test_every_screw_of_the_module_bites_and_stays_in_its_hole():
         for sc in pm.screws:
             assert C.screw_problems(sc, stack) == [], (pm.name, sc.where)
             n += 1
-    # pivot lower and upper plates, encoder face, two rims, hub flange, hub clamp: the guide's step 2
-    assert n == 4 + 4 + 3 + 5 + 5 + 2 + 1
+    # pivot lower and upper plates, encoder face, stop disc rim, cap rim, hub flange, hub clamp: the guide's
+    # step 2
+    assert n == 4 + 4 + 3 + 5 + 6 + 2 + 1
 
 
 def test_a_screw_too_long_for_its_hole_is_caught():
@@ -204,7 +205,8 @@ def test_every_plate_a_screw_pulls_on_is_in_the_load_case(report):
     for name in [f"joint {i}" for i in range(1, 8)] + ["gripper joint"]:
         assert f"{name}: pre case floor ({P.PRE_FLOOR_T} mm) between flange inserts and case wall" in elements
         cap = S.POST_FACE_Z - S.POST_RIM_Z
-        assert f"{name}: cap ({cap} mm) between flange inserts and case wall" in elements
+        # the cap is a separate print: where a flange insert pulls it off the rim, the rim screw holds it
+        assert f"{name}: cap ({cap} mm) between flange inserts and rim screws" in elements
 
 
 @pytest.fixture(scope="module")
@@ -273,7 +275,7 @@ def test_a_module_face_is_as_strong_as_its_slicing():
     qs = L.sample_poses(exo, 40)
 
     def cap_row(e) -> dict:
-        return next(r for r in C.stresses(e, mass, qs) if r["element"].startswith("joint 1: cap"))
+        return next(r for r in C.stresses(e, mass, qs) if r["element"].startswith("joint 1: cap ("))
 
     assert L.plate_skin_mm("face", flat=True) == pytest.approx(1.6)  # 8 layers of 0.2 mm
     thin = [

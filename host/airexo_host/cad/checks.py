@@ -321,7 +321,7 @@ def joint_backlash() -> dict:
     joint(
         "cap on the post case",
         t_case,
-        friction_capacity_nm(len(P.RIM_ANGLES), S.RIM_SCREW_PCD / 2),
+        friction_capacity_nm(len(P.CAP_RIM_ANGLES), S.RIM_SCREW_PCD / 2),
         math.asin(slip_clear / (S.RIM_SCREW_PCD / 2)),
         tube_windup_rad(t_case, S.CASE_R, r_in, S.POST_RIM_Z - S.POST_FLOOR_Z[1]),
     )
@@ -438,16 +438,17 @@ def stresses(exo: A.Exo, mass: L.ArmMass, qs: np.ndarray) -> list[dict]:
                     "force_n": f,
                 }
             )
-        f_rim = L.bolt_group_force(m, P.RIM_ANGLES, S.RIM_SCREW_PCD / 2)
-        rows.append(
-            {
-                "element": f"{name}: rim screw inserts (pull-out)",
-                "stress_mpa": f_rim,
-                "strength_mpa": S.INSERT_PULLOUT_N,
-                "force_n": f_rim,
-                "unit": "N",
-            }
-        )
+        for rim, angles in (("stop disc", P.RIM_ANGLES), ("cap", P.CAP_RIM_ANGLES)):
+            f_rim = L.bolt_group_force(m, angles, S.RIM_SCREW_PCD / 2)
+            rows.append(
+                {
+                    "element": f"{name}: {rim} rim screw inserts (pull-out)",
+                    "stress_mpa": f_rim,
+                    "strength_mpa": S.INSERT_PULLOUT_N,
+                    "force_n": f_rim,
+                    "unit": "N",
+                }
+            )
         f_fl = L.bolt_group_force(m, P.FLANGE_ANGLES, S.FLANGE_PCD / 2)
         rows.append(
             {
@@ -458,20 +459,30 @@ def stresses(exo: A.Exo, mass: L.ArmMass, qs: np.ndarray) -> list[dict]:
                 "unit": "N",
             }
         )
-        # The module's faces: each flange insert pulls on the face plate, held by the case wall; the pre case
-        # prints floor down and the cap face down, so both bend along their layers.
-        span = S.CASE_R - S.WALL - (fl_r + S.M3_INSERT_R)
+        # The module's faces: each flange insert pulls on the face plate. The pre case's floor is one print
+        # with its wall, which holds it all round; the cap is a separate part that lifts off the rim where
+        # it is pulled, so what holds it there is the rim screw beside each insert, and the strip is as wide
+        # as that screw's head. The pre case prints floor down and the cap face down: both bend along
+        # their layers.
         profile = {pm.name: pm.profile for pm in exo.module_parts}
+        if P.CAP_RIM_ANGLES != P.FLANGE_ANGLES:
+            raise ValueError("the cap's strip runs from each flange insert out to the rim screw beside it")
+        wall_span = S.CASE_R - S.WALL - (fl_r + S.M3_INSERT_R)
+        screw_span = S.RIM_SCREW_PCD / 2 - fl_r - S.M3_INSERT_R - S.M3_HEAD_R
+        cap_t = S.POST_FACE_Z - S.POST_RIM_Z
         faces = (
-            ("pre case floor", P.PRE_FLOOR_T, profile["joint_pre_case"]),
-            ("cap", S.POST_FACE_Z - S.POST_RIM_Z, profile["joint_cap"]),
+            ("pre case floor", P.PRE_FLOOR_T, profile["joint_pre_case"], "case wall", wall_span, None),
+            ("cap", cap_t, profile["joint_cap"], "rim screws", screw_span, S.M3_HEAD_R),
         )
-        for face, t, prof in faces:
+        for face, t, prof, held, span, support_r in faces:
             skin, infill = L.plate_skin_mm(prof, flat=True), S.PROFILES[prof].infill
+            sig = L.plate_strip_stress_mpa(f_fl, span, S.M3_INSERT_R, t, skin, infill)
+            if support_r is not None:  # a strip as narrow as the screw head that holds it, not spreading
+                sig *= (2 * S.M3_INSERT_R + 2 * span) / (2 * support_r)
             rows.append(
                 {
-                    "element": f"{name}: {face} ({t} mm) between flange inserts and case wall",
-                    "stress_mpa": L.plate_strip_stress_mpa(f_fl, span, S.M3_INSERT_R, t, skin, infill),
+                    "element": f"{name}: {face} ({t} mm) between flange inserts and {held}",
+                    "stress_mpa": sig,
                     "strength_mpa": S.PLA_STRENGTH_ALONG_MPA,
                     "force_n": f_fl,
                 }

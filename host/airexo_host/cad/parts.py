@@ -193,6 +193,9 @@ RIM_ANGLES = (50.0, 130.0, 210.0, 270.0, 330.0)  # stop disc -> pre case, cap ->
 # linkage flanges, gripper, base mounts (0 deg: the notch); six, spaced unevenly so that they line up only at
 # 0 deg, and symmetric about it so that a mirrored (right arm) part fits the same module
 FLANGE_ANGLES = (30.0, 100.0, 150.0, 210.0, 260.0, 330.0)
+# cap -> post case: a rim screw beside each flange insert, so the pull of the outgoing linkage goes straight
+# out to a screw instead of across the cap to a lifted rim
+CAP_RIM_ANGLES = FLANGE_ANGLES
 ENC_ANGLES = (10.0, 130.0, 250.0)  # the encoder's own 3 x 120 deg; its cable exit (CABLE_SLOT_DEG) keys it
 PIVOT_LOWER_ANGLES = (40.0, 100.0, 220.0, 340.0)  # 30 deg from the encoder's screws
 PIVOT_UPPER_ANGLES = (0.0, 72.0, 216.0, 288.0)
@@ -327,7 +330,7 @@ def joint_post_case() -> PartModel:
     body = cyl(S.CASE_R, f0, S.POST_RIM_Z)
     cavity = cyl(S.CASE_R - S.WALL, f1, S.POST_RIM_Z + 1)
     r_rim = S.RIM_SCREW_PCD / 2
-    bosses = [cyl(S.BOSS_R, f1 - 1, S.POST_RIM_Z, *polar(r_rim, a)) for a in RIM_ANGLES]
+    bosses = [cyl(S.BOSS_R, f1 - 1, S.POST_RIM_Z, *polar(r_rim, a)) for a in CAP_RIM_ANGLES]
     pin_top = f0 + S.GROOVE_DEPTH + S.PIN_EMBED + S.MIN_WALL_MM  # the tooth's boss rises into the cup
     bosses.append(cyl(S.TOOTH_W / 2 + 2.5, f1 - 1, pin_top, S.BALL_RING_R, 0.0))
     cup = cut_all(body, [cavity]).fuse(*bosses).clean()
@@ -376,7 +379,7 @@ def joint_post_case() -> PartModel:
     for a in HUB_ANGLES:  # inserts for the drive hub's flange screws
         holes.append(cyl(S.M3_INSERT_R, f1 - insert_depth, f1 + 1, *polar(HUB_SCREW_R, a)))
         hw["insert_m3"] += 1
-    for a in RIM_ANGLES:
+    for a in CAP_RIM_ANGLES:
         holes.append(cyl(S.M3_INSERT_R, S.POST_RIM_Z - 6, S.POST_RIM_Z + 1, *polar(r_rim, a)))
         hw["insert_m3"] += 1
     holes.append(_notch(S.POST_RIM_Z - 6, S.POST_RIM_Z + 1))
@@ -456,7 +459,7 @@ def joint_cap() -> PartModel:
     hw: Counter = Counter()
     sc: list[Screw] = []
     holes = []
-    for a in RIM_ANGLES:
+    for a in CAP_RIM_ANGLES:
         x, y = polar(S.RIM_SCREW_PCD / 2, a)
         top = z1 - S.M3_HEAD_H
         holes += [cyl(S.M3_CLEAR_R, z0 - 1, z1 + 1, x, y), cyl(S.M3_HEAD_R, top, z1 + 1, x, y)]
@@ -493,13 +496,14 @@ def joint_module() -> list[PartModel]:
 def module_mates() -> list[Mate]:
     """Every bolted interface whose angle reaches the reading or the limiter, with both sides' features."""
     rim = (*((a, S.RIM_SCREW_PCD / 2, "M3") for a in RIM_ANGLES), (0.0, S.CASE_R, "notch"))
+    cap_rim = (*((a, S.RIM_SCREW_PCD / 2, "M3") for a in CAP_RIM_ANGLES), (0.0, S.CASE_R, "notch"))
     flange = (*((a, S.FLANGE_PCD / 2, "M3") for a in FLANGE_ANGLES), (0.0, S.FLANGE_R, "notch"))
     enc = (*((a, S.ENC_SCREW_PCD / 2, "M3") for a in ENC_ANGLES), (CABLE_SLOT_DEG, S.CASE_R, "cable"))
     hub = (*((a, HUB_SCREW_R, "M3") for a in HUB_ANGLES), (0.0, HUB_FLANGE_R, "notch"))
     d_flat = ((0.0, S.ENC_SHAFT_R, "flat"),)
     return [
         Mate("stop disc on the pre case rim", rim, rim),
-        Mate("cap on the post case rim", rim, rim),
+        Mate("cap on the post case rim", cap_rim, cap_rim),
         Mate("linkage flange on a module face (pre case floor, cap)", flange, flange, mirror_symmetric=True),
         Mate("encoder on the stop disc (its cable exit in the case's slot)", enc, enc),
         Mate("drive hub on the post floor", hub, hub),

@@ -25,7 +25,7 @@ POST_FLOOR_Z = (0.5, 10.0)  # limiter upper layer = floor of the post-joint (0.5
 POST_RIM_Z = 20.0  # the cap sits on the rim
 POST_FACE_Z = 26.0  # top of the cap: outgoing linkage bolts here
 BOSS_R = 3.5  # screw bosses inside the walls
-RIM_SCREW_PCD = 58.0  # stop disc -> pre case and cap -> post case, M3 (parts.RIM_ANGLES) between ball seats
+RIM_SCREW_PCD = 58.0  # stop disc -> pre case, cap -> post case, M3 (parts.RIM_ANGLES, CAP_RIM_ANGLES)
 FLANGE_PCD = 44.0  # linkage flanges, M3 into heat-set inserts (parts.FLANGE_ANGLES)
 FLANGE_R = 26.0
 

@@ -80,9 +80,9 @@ def test_the_papers_cost_categories_add_up_to_the_total(committed, generated):
 
 
 # A known shortfall, kept visible in every run (strict: it fails the suite once the BOM meets the target,
-# so the marker has to go then): 16 encoders at $30 are $480 and the other bought parts about $121 before
-# any plastic, so rizon4, panda and iiwa14 total about $654.
-@pytest.mark.xfail(strict=True, reason="BOM over the paper's $600 for rizon4, panda and iiwa14 (about $654)")
+# so the marker has to go then): 16 encoders at $30 are $480 and the other bought parts about $122 before
+# any plastic, so rizon4, panda and iiwa14 total about $655.
+@pytest.mark.xfail(strict=True, reason="BOM over the paper's $600 for rizon4, panda and iiwa14 (about $655)")
 def test_the_total_is_within_the_papers_600_dollars(committed):
     report = json.loads((REPO / "bench" / "hardware.json").read_text())
     over = {m: r["bom_total_usd"] for m, r in report["models"].items() if r["bom_total_usd"] > TARGET_USD}

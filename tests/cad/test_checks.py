@@ -225,6 +225,9 @@ def test_a_flange_plate_too_thin_for_its_moment_is_caught(sized_exo):
     assert L.plate_strip_stress_mpa(100.0, 6.0, 2.9, 5.0, 2.5, 0.1) == pytest.approx(solid)
     # 1 mm skins over 3 mm of 10 % infill: (125 - 0.9 * 27) / 125 of the solid plate's second moment
     assert L.plate_strip_stress_mpa(100.0, 6.0, 2.9, 5.0, 1.0, 0.1) == pytest.approx(solid * 125 / 100.7)
+    # held at a screw head (r 2.9) rather than along a wall: the strip is that narrow, b = 5.8
+    held = L.plate_strip_stress_mpa(100.0, 6.0, 2.9, 5.0, 2.5, 0.1, support_r_mm=2.9)
+    assert held == pytest.approx(6 * 100 * 6 / (5.8 * 25))
     exo = sized_exo
     mass = L.arm_mass(exo)
     qs = L.sample_poses(exo, 40)

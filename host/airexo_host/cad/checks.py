@@ -476,9 +476,7 @@ def stresses(exo: A.Exo, mass: L.ArmMass, qs: np.ndarray) -> list[dict]:
         )
         for face, t, prof, held, span, support_r in faces:
             skin, infill = L.plate_skin_mm(prof, flat=True), S.PROFILES[prof].infill
-            sig = L.plate_strip_stress_mpa(f_fl, span, S.M3_INSERT_R, t, skin, infill)
-            if support_r is not None:  # a strip as narrow as the screw head that holds it, not spreading
-                sig *= (2 * S.M3_INSERT_R + 2 * span) / (2 * support_r)
+            sig = L.plate_strip_stress_mpa(f_fl, span, S.M3_INSERT_R, t, skin, infill, support_r)
             rows.append(
                 {
                     "element": f"{name}: {face} ({t} mm) between flange inserts and {held}",

@@ -407,14 +407,23 @@ def plate_skin_mm(profile: str, flat: bool) -> float:
 
 
 def plate_strip_stress_mpa(
-    force_n: float, span_mm: float, seat_r_mm: float, t_mm: float, skin_mm: float, infill: float
+    force_n: float,
+    span_mm: float,
+    seat_r_mm: float,
+    t_mm: float,
+    skin_mm: float,
+    infill: float,
+    support_r_mm: float | None = None,
 ) -> float:
     """Bending stress where a screw pulls on a printed plate held a span away (a flange's root cone, a
     case wall): the strip from the screw to the support as a cantilever, as wide as the screw's seat plus
-    the span each side (the load spreads at 45 deg): sigma = 6 F a / (b t^2) for a solid plate. A sliced plate
-    is solid only in its skins (plate_skin_mm); its core is infill, which keeps `infill` of its share of the
+    the span each side (the load spreads at 45 deg): sigma = 6 F a / (b t^2) for a solid plate. A plate held
+    at a point (a screw head of radius `support_r_mm`) is no wider there than that. A sliced plate is solid
+    only in its skins (plate_skin_mm); its core is infill, which keeps `infill` of its share of the
     section's second moment."""
     width = 2 * seat_r_mm + 2 * span_mm
+    if support_r_mm is not None:
+        width = min(width, 2 * support_r_mm)
     core = max(0.0, t_mm - 2 * skin_mm)
     kept = (t_mm**3 - (1.0 - infill) * core**3) / t_mm**3
     return 6 * force_n * span_mm / (width * t_mm**2 * kept)

@@ -297,11 +297,12 @@ def test_a_flange_standing_up_on_the_bed_is_held_to_the_across_layer_strength(li
     from airexo_host.cad import loads as L
 
     for ln in light_exo.arm.linkages:
-        legs, (start, end) = L.print_strengths(ln)  # a leg lying flat has its end plates standing up
-        if legs[0] == S.PLA_STRENGTH_ALONG_MPA:
-            assert start == S.PLA_STRENGTH_ACROSS_MPA, ln.name
-        if legs[-1] == S.PLA_STRENGTH_ALONG_MPA:
-            assert end == S.PLA_STRENGTH_ACROSS_MPA, ln.name
+        legs, (start, end) = L.print_flat(ln)  # a leg lying flat has its end plates standing up
+        if legs[0]:
+            assert not start, ln.name
+        if legs[-1]:
+            assert not end, ln.name
+    assert L.layer_strength(False) == S.PLA_STRENGTH_ACROSS_MPA < L.layer_strength(True)
 
 
 # -- the Rizon 4 build meets the acceptance figures --------------------------------------------------------

@@ -377,15 +377,13 @@ def stresses(exo: A.Exo, mass: L.ArmMass, qs: np.ndarray) -> list[dict]:
     lm = L.linkage_moments(exo, mass, qs)
     fl_r = S.FLANGE_PCD / 2
     for ln in exo.arm.linkages:
-        strengths, flanges = L.print_strengths(ln)
-        for k, ((bend, tors), st) in enumerate(zip(lm[ln.name], strengths, strict=True)):
-            flat = st == S.PLA_STRENGTH_ALONG_MPA  # print_strengths: along its layers when it lies flat
-            sig = L.rod_stress_mpa(bend, tors, ln.rod_r, "structural", flat)
+        legs_flat, flanges = L.print_flat(ln)
+        for k, ((bend, tors), flat) in enumerate(zip(lm[ln.name], legs_flat, strict=True)):
             rows.append(
                 {
                     "element": f"{ln.name} leg {k + 1} (rod r {ln.rod_r} mm)",
-                    "stress_mpa": sig,
-                    "strength_mpa": st,
+                    "stress_mpa": L.rod_stress_mpa(bend, tors, ln.rod_r, "structural", flat),
+                    "strength_mpa": L.layer_strength(flat),
                     "bending_nm": bend,
                     "torsion_nm": tors,
                 }

@@ -356,21 +356,25 @@ def bolt_group_force(moment_nm: float, angles_deg, r_mm: float) -> float:
     return worst
 
 
-def rod_radius(bend_nm: float, tors_nm: float, strength_mpa: float, profile: str = "structural") -> float:
-    """Smallest rod radius (0.5 mm steps, at least parts.ROD_R) that keeps the stress within the limit; a
-    leg held to the along-layer strength lies flat (print_strengths)."""
+def rod_radius(bend_nm: float, tors_nm: float, flat: bool, profile: str = "structural") -> float:
+    """Smallest rod radius (0.5 mm steps, at least parts.ROD_R) that keeps the stress within the limit of
+    the strength its print orientation gives it (lying flat or not, print_flat)."""
     from .parts import ROD_R
 
-    flat = strength_mpa == S.PLA_STRENGTH_ALONG_MPA
     r = ROD_R
-    while rod_stress_mpa(bend_nm, tors_nm, r, profile, flat) > SIZING_RATIO * strength_mpa and r < 30:
+    while rod_stress_mpa(bend_nm, tors_nm, r, profile, flat) > SIZING_RATIO * layer_strength(flat) and r < 30:
         r += 0.5
     return r
 
 
-def print_strengths(ln) -> tuple[list[float], tuple[float, float]]:
-    """The PLA strength a linkage's print orientation (printing.linkage_orientation, of its largest piece)
-    gives each rod leg, and its (start, end) flange plates in bending.
+def layer_strength(flat: bool) -> float:
+    """PLA's strength along its layers (a part lying flat on the bed) or across them (standing up)."""
+    return S.PLA_STRENGTH_ALONG_MPA if flat else S.PLA_STRENGTH_ACROSS_MPA
+
+
+def print_flat(ln) -> tuple[list[bool], tuple[bool, bool]]:
+    """Whether a linkage's print orientation (printing.linkage_orientation, of its largest piece) lays each
+    rod leg, and its (start, end) flange plates, flat: along their layers (layer_strength).
 
     A leg lying within FLAT_DEG of the bed has its layers along it. A flange plate bends along its layers only
     when it lies within FLAT_DEG of the bed plane: one standing up bends across them somewhere round its
@@ -384,15 +388,12 @@ def print_strengths(ln) -> tuple[list[float], tuple[float, float]]:
     normals = [-(legs[0][1] - legs[0][0]) / np.linalg.norm(legs[0][1] - legs[0][0])]
     orient = printing.linkage_orientation(verts, legs, normals)
     flat = iter(orient.flat_legs)
-    rods = []
-    for a, b in legs:
-        is_flat = next(flat) if np.linalg.norm(b - a) > 1e-6 else True
-        rods.append(S.PLA_STRENGTH_ALONG_MPA if is_flat else S.PLA_STRENGTH_ACROSS_MPA)
+    rods = [next(flat) if np.linalg.norm(b - a) > 1e-6 else True for a, b in legs]
     plates = []
     for a, b in (legs[0], legs[-1]):
         n = (b - a) / max(float(np.linalg.norm(b - a)), 1e-9)  # a flange's plate is normal to its leg
         lies = abs(float((orient.rot @ n)[2])) >= math.cos(math.radians(printing.FLAT_DEG))
-        plates.append(S.PLA_STRENGTH_ALONG_MPA if lies and len(ln.pieces) == 1 else S.PLA_STRENGTH_ACROSS_MPA)
+        plates.append(lies and len(ln.pieces) == 1)
     return rods, (plates[0], plates[1])
 
 
@@ -446,20 +447,22 @@ def plate_thickness(pulls: list[tuple[float, float, float, float]]) -> float:
     return steps[-1]
 
 
-def plate_pulls(ln, moments: list[tuple[float, float]], flanges: tuple[float, float], rod_r: float) -> list:
+def plate_pulls(ln, moments: list[tuple[float, float]], flanges: tuple[bool, bool], rod_r: float) -> list:
     """Every printed plate a linkage's screws pull on: (what, where it bends, screw force N, span mm,
     strength MPa, skin mm (plate_skin_mm), bending N m) for its start and end flange and, when it is split,
     its splice plates.
-    `moments` are its legs' (bending, torsion), `flanges` its plates' strengths (print_strengths), `rod_r`
+    `moments` are its legs' (bending, torsion), `flanges` whether its plates lie flat (print_flat), `rod_r`
     its rod's radius."""
     from .parts import FLANGE_ANGLES, SPLICE_ANGLES, flange_span_mm, splice_leg, splice_pcd_r
 
     out = []
-    for end, (bend, _), st in zip(("start", "end"), (moments[0], moments[-1]), flanges, strict=True):
+    for end, (bend, _), flat in zip(("start", "end"), (moments[0], moments[-1]), flanges, strict=True):
         f = bolt_group_force(bend, FLANGE_ANGLES, S.FLANGE_PCD / 2)
-        skin = plate_skin_mm("structural", flat=st == S.PLA_STRENGTH_ALONG_MPA)  # along: it lies flat
         span = flange_span_mm(rod_r, ln.flared)
-        out.append((f"{end} flange plate", "between screws and root", f, span, st, skin, bend))
+        skin = plate_skin_mm("structural", flat)
+        out.append(
+            (f"{end} flange plate", "between screws and root", f, span, layer_strength(flat), skin, bend)
+        )
     if len(ln.pieces) > 1:
         bend = moments[splice_leg(ln.points)][0]
         pcd = splice_pcd_r(rod_r)
@@ -471,7 +474,7 @@ def plate_pulls(ln, moments: list[tuple[float, float]], flanges: tuple[float, fl
                 "between bolts and rod",
                 f,
                 pcd - rod_r,
-                S.PLA_STRENGTH_ACROSS_MPA,
+                layer_strength(False),
                 plate_skin_mm("structural", flat=False),
                 bend,
             )
@@ -488,9 +491,9 @@ def size_linkages(exo: A.Exo, poses: int = 300) -> tuple[list[float], list[float
     lm = linkage_moments(exo, mass, sample_poses(exo, poses))
     radii, plates = [], []
     for ln in exo.arm.linkages:
-        strengths, flanges = print_strengths(ln)
+        legs_flat, flanges = print_flat(ln)
         legs = lm[ln.name]
-        r = max(rod_radius(b, t, s) for (b, t), s in zip(legs, strengths, strict=True))
+        r = max(rod_radius(b, t, flat) for (b, t), flat in zip(legs, legs_flat, strict=True))
         radii.append(r)
         pulls = [(f, a, st, skin) for _, _, f, a, st, skin, _ in plate_pulls(ln, legs, flanges, r)]
         plates.append(plate_thickness(pulls))
